@@ -1,0 +1,234 @@
+"""ul-inverse: the command line (INTERFACES.md). Every error is one line on stderr."""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+PROG = 'ul-inverse'
+# settings that may stand in a ROS parameter file beside the model's parameters
+NODE_SETTINGS = {'system', 'dt', 'horizon', 'replan_period', 'publish_rate', 'method',
+                 'use_sim_time', 'rate', 'gains', 'kp', 'kd', 'sim_rate', 'links',
+                 'initial_offset', 'start_outputs', 'hold', 'status_rate', 'sim_time'}
+
+
+class CliError(Exception):
+    """A user-facing failure: printed as one line, exit status ``code``."""
+
+    def __init__(self, message: str, code: int = 2):
+        super().__init__(message)
+        self.code = code
+
+
+def load_problem(system: str, params_file: str | None, *, compiled: bool | None = None):
+    """Model and Problem for SYSTEM with the overrides of a parameter file."""
+    from .core.files import read_params
+    from .core.models import get_model
+    from .core.solver import Problem
+    overrides: dict[str, Any] = read_params(params_file) if params_file else {}
+    structural = {k: overrides[k] for k in ('links',) if k in overrides}
+    model = get_model(system, structural)
+    names = {p.name for p in model.parameters}
+    model_overrides = {}
+    for key, value in overrides.items():
+        if key in names or key in model.structural:
+            model_overrides[key] = value
+        elif key not in NODE_SETTINGS:
+            raise CliError(f'{params_file}: unknown parameter {key!r} for {model.name} '
+                           f'(known: {", ".join(sorted(names))})')
+    return model, Problem(model, model_overrides, compiled=compiled)
+
+
+def _trajectory(model, path: str):
+    from .core.files import read_trajectory
+    data = read_trajectory(path, model.output_names)
+    return data.trajectory()
+
+
+def cmd_analyze(args) -> int:
+    from .core.analysis import analyze_states, rank_condition_message
+    from .core.solver import Options, solve
+    from .paths import example_name, example_trajectory
+    model, problem = load_problem(args.system, args.params)
+    example = example_trajectory(example_name(model))
+    traj_path = args.trajectory or (str(example) if example else None)
+    if traj_path:
+        traj = _trajectory(model, traj_path)
+        result = solve(problem, traj, Options(dt=args.dt, method='euler'))
+        if len(result.t) < 2:
+            raise CliError(f'analyze: could not solve along {traj_path}: {result.message}', 1)
+        q, v, u = result.q, result.v, result.u
+    else:
+        from .core.solver import steady_state
+        import numpy as np
+        y0 = problem.Phi(problem.nominal(np.zeros(model.m)))
+        qe, ve, ue = steady_state(problem, y0, np.zeros(model.m))
+        q, v, u = qe[None], ve[None], ue[None]
+    structure = analyze_states(problem, q, v, u, name=args.system)
+    doc = structure.as_json()
+    doc['trajectory'] = traj_path or 'static equilibrium'
+    msg = rank_condition_message(structure)
+    if msg:
+        doc['error'] = msg
+    print(json.dumps(doc, indent=2))
+    if msg:
+        print(f'{PROG}: {msg}', file=sys.stderr)
+        return 1
+    return 0
+
+
+def cmd_solve(args) -> int:
+    from .core.solver import Options, solve
+    model, problem = load_problem(args.system, args.params)
+    traj = _trajectory(model, args.trajectory)
+    options = Options(dt=args.dt, method=args.method)
+    t_start = time.perf_counter()
+    result = solve(problem, traj, options)
+    elapsed = time.perf_counter() - t_start
+    out = args.out
+    written = None
+    if len(result.t):
+        target = out if result.success or out is None else _partial_name(out)
+        written = write_result(target, model, result)
+    steps = max(len(result.t) - 1, 1)
+    summary = (f'{PROG}: {model.name} {result.method} dt={result.dt:g}: {result.status}, '
+               f'{len(result.t) - 1} steps, {result.counters.newton_iterations / steps:.2f} '
+               f'Newton iterations/step, {elapsed * 1e6 / steps:.1f} us/step')
+    print(summary, file=sys.stderr)
+    if not result.success:
+        where = f'; the part solved up to then is in {written}' if written and out else ''
+        raise CliError(f'{result.message}{where}', 1)
+    return 0
+
+
+def _partial_name(path: str) -> str:
+    p = Path(path)
+    return str(p.with_name(p.stem + '.partial' + p.suffix))
+
+
+def write_result(path: str | None, model, result) -> str | None:
+    from .core.files import write_result_csv
+    if path is not None and path.endswith('.mcap'):
+        from .bag.results import write_result_mcap
+        write_result_mcap(path, model, result)
+        return path
+    if path is None:
+        import io
+        import csv
+        w = csv.writer(sys.stdout)
+        w.writerow(['t'] + [f'q.{n}' for n in model.q_names] + [f'v.{n}' for n in model.v_names]
+                   + [f'u.{n}' for n in model.u_names])
+        import numpy as np
+        for row in np.column_stack([result.t, result.q, result.v, result.u]):
+            w.writerow([repr(float(x)) for x in row])
+        return '<stdout>'
+    write_result_csv(path, result.t, result.q, result.v, result.u, model.q_names,
+                     model.v_names, model.u_names)
+    return path
+
+
+def _delegate(module: str, func: str = 'main') -> Callable[[Sequence[str]], int]:
+    def run(argv: Sequence[str]) -> int:
+        import importlib
+        try:
+            mod = importlib.import_module(f'ul_inverse.{module}')
+        except ImportError as exc:
+            raise CliError(f'{module.split(".")[-1]} is not available yet ({exc})') from exc
+        return int(getattr(mod, func)(list(argv)) or 0)
+    return run
+
+
+# subcommands implemented in their own modules, each with main(argv) -> int
+DELEGATED = {
+    'demo': 'demo',
+    'plot': 'plot',
+    'animate': 'animate',
+    'replay': 'nodes.replay',
+    'record': 'nodes.recorder',
+    'recorder': 'nodes.recorder',
+    'recover': 'bag.recover',
+    'feedforward': 'nodes.feedforward',
+    'plant': 'nodes.plant',
+    'goal': 'nodes.goal',
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from .core.solver import DEFAULT_METHOD, METHODS
+    parser = argparse.ArgumentParser(prog=PROG, description='Inverse dynamics of underactuated '
+                                     'systems in partly specified motion (servo-constraints).')
+    sub = parser.add_subparsers(dest='command', metavar='COMMAND')
+    a = sub.add_parser('analyze', help='structure: n, m, k, p, rank [C; B], realization')
+    a.add_argument('system')
+    a.add_argument('--params')
+    a.add_argument('--trajectory', help='analyze along this motion (default: the shipped example)')
+    a.add_argument('--dt', type=float, default=0.01)
+    a.set_defaults(func=cmd_analyze)
+    s = sub.add_parser('solve', help='offline inverse simulation of a trajectory')
+    s.add_argument('system')
+    s.add_argument('--trajectory', required=True)
+    s.add_argument('--params')
+    s.add_argument('--dt', type=float, default=1e-3)
+    s.add_argument('--method', default=DEFAULT_METHOD, choices=sorted(METHODS))
+    s.add_argument('--out', help='result file (.csv, or .mcap); default: CSV on stdout')
+    s.set_defaults(func=cmd_solve)
+    for name in DELEGATED:
+        sub.add_parser(name, add_help=False, help=f'see {PROG} {name} --help')
+    return parser
+
+
+class _Parser(argparse.ArgumentParser):
+    pass
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        if argv and argv[0] in DELEGATED:
+            return _delegate(DELEGATED[argv[0]])(argv[1:])
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        if not getattr(args, 'func', None):
+            parser.print_help()
+            return 2
+        return args.func(args)
+    except CliError as exc:
+        print(f'{PROG}: {exc}', file=sys.stderr)
+        return exc.code
+    except KeyboardInterrupt:
+        return 130
+    except BrokenPipeError:
+        return 0
+    except Exception as exc:    # every user-facing failure is one line
+        from .core.files import InputError
+        from .core.model import ModelError
+        from .core.solver import SolveError
+        if isinstance(exc, (InputError, ModelError, SolveError)):
+            print(f'{PROG}: {exc}', file=sys.stderr)
+            return 2
+        if os.environ.get('UL_INVERSE_DEBUG'):
+            raise
+        print(f'{PROG}: internal error: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ""}'
+              ' (set UL_INVERSE_DEBUG=1 for the traceback)', file=sys.stderr)
+        return 3
+
+
+def _entry(name: str) -> Callable[[], int]:
+    def run() -> int:
+        return main([name, *sys.argv[1:]])
+    return run
+
+
+feedforward_main = _entry('feedforward')
+plant_main = _entry('plant')
+recorder_main = _entry('recorder')
+replay_main = _entry('replay')
+goal_main = _entry('goal')
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,236 @@
+"""Files users hand us: trajectories (CSV/YAML), parameter files (YAML), result CSV.
+
+Every problem with a file raises ``InputError`` with one line that names the file and,
+where it applies, the row and the column (rows counted as in a text editor: the header is
+row 1).
+"""
+from __future__ import annotations
+
+import csv
+import io
+import math
+import os
+from dataclasses import dataclass
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+import yaml
+
+from .trajectory import Sampled
+
+MAX_FILE_BYTES = 256 * 1024 * 1024
+
+
+class InputError(ValueError):
+    """A file or value given by the user is unusable; the message is one line."""
+
+
+@dataclass(frozen=True)
+class TrajectoryData:
+    t: np.ndarray
+    y: np.ndarray
+    yd: np.ndarray | None
+    ydd: np.ndarray | None
+    names: tuple[str, ...]
+
+    def trajectory(self) -> Sampled:
+        return Sampled(self.t, self.y, self.yd, self.ydd)
+
+
+def _read_text(path: str) -> str:
+    try:
+        size = os.path.getsize(path)
+        if size > MAX_FILE_BYTES:
+            raise InputError(f'{path}: file too large ({size} bytes)')
+        with open(path, 'rb') as f:
+            raw = f.read()
+    except InputError:
+        raise
+    except OSError as exc:
+        raise InputError(f'{path}: cannot read ({exc.strerror or exc})') from exc
+    if b'\x00' in raw:
+        raise InputError(f'{path}: not a text file (binary data)')
+    try:
+        return raw.decode('utf-8-sig')
+    except UnicodeDecodeError as exc:
+        raise InputError(f'{path}: not UTF-8 text (byte {exc.start})') from exc
+
+
+def read_trajectory(path: str, output_names: Sequence[str]) -> TrajectoryData:
+    """A trajectory file for a model with these outputs (CSV, or YAML by extension)."""
+    text = _read_text(path)
+    if path.lower().endswith(('.yaml', '.yml')):
+        table, rows = _yaml_table(path, text)
+    else:
+        table, rows = _csv_table(path, text)
+    return _table_to_trajectory(path, table, rows, tuple(output_names))
+
+
+def _csv_table(path: str, text: str) -> tuple[dict[str, list[float]], list[int]]:
+    lines = [ln for ln in csv.reader(io.StringIO(text))]
+    numbered = [(i + 1, ln) for i, ln in enumerate(lines)
+                if ln and any(c.strip() for c in ln) and not ln[0].lstrip().startswith('#')]
+    if not numbered:
+        raise InputError(f'{path}: empty file (expected a header row starting with t)')
+    header_row, header = numbered[0]
+    header = [h.strip() for h in header]
+    if len(set(header)) != len(header):
+        dup = next(h for h in header if header.count(h) > 1)
+        raise InputError(f'{path}: row {header_row}: column {dup!r} appears twice')
+    table: dict[str, list[float]] = {h: [] for h in header}
+    rows: list[int] = []
+    for row_no, cells in numbered[1:]:
+        if len(cells) != len(header):
+            raise InputError(f'{path}: row {row_no}: {len(cells)} values for '
+                             f'{len(header)} columns')
+        for name, cell in zip(header, cells):
+            table[name].append(_number(path, row_no, name, cell))
+        rows.append(row_no)
+    return table, rows
+
+
+def _number(path: str, row: int, column: str, cell: Any) -> float:
+    try:
+        value = float(cell.strip() if isinstance(cell, str) else cell)
+        if isinstance(cell, bool):
+            raise TypeError
+    except (TypeError, ValueError):
+        raise InputError(f'{path}: row {row}, column {column!r}: not a number: '
+                         f'{str(cell)[:40]!r}') from None
+    if not math.isfinite(value):
+        raise InputError(f'{path}: row {row}, column {column!r}: {cell.strip() if isinstance(cell, str) else cell} '
+                         'is not a finite number')
+    return value
+
+
+def _yaml_table(path: str, text: str) -> tuple[dict[str, list[float]], list[int]]:
+    """YAML: a mapping column -> list of numbers, or a list of rows (mappings)."""
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, 'problem_mark', None)
+        where = f'line {mark.line + 1}: ' if mark else ''
+        raise InputError(f'{path}: {where}not valid YAML') from None
+    if isinstance(doc, Mapping) and 'points' in doc:
+        doc = doc['points']
+    if isinstance(doc, list):
+        if not doc or not all(isinstance(r, Mapping) for r in doc):
+            raise InputError(f'{path}: expected a list of rows (mappings) or a mapping of columns')
+        header = list(doc[0].keys())
+        table = {str(h): [] for h in header}
+        for i, r in enumerate(doc):
+            if set(r.keys()) != set(header):
+                raise InputError(f'{path}: row {i + 1}: columns {sorted(map(str, r))} differ '
+                                 f'from the first row {sorted(map(str, header))}')
+            for h in header:
+                table[str(h)].append(_number(path, i + 1, str(h), r[h]))
+        return table, list(range(1, len(doc) + 1))
+    if isinstance(doc, Mapping):
+        table = {}
+        lengths = set()
+        for key, col in doc.items():
+            if not isinstance(col, list):
+                raise InputError(f'{path}: column {key!r} must be a list of numbers')
+            table[str(key)] = [_number(path, i + 1, str(key), c) for i, c in enumerate(col)]
+            lengths.add(len(col))
+        if len(lengths) > 1:
+            raise InputError(f'{path}: columns have different lengths {sorted(lengths)}')
+        n = lengths.pop() if lengths else 0
+        return table, list(range(1, n + 1))
+    raise InputError(f'{path}: expected a mapping of columns or a list of rows')
+
+
+def _table_to_trajectory(path: str, table: dict[str, list[float]], rows: list[int],
+                         names: tuple[str, ...]) -> TrajectoryData:
+    if 't' not in table:
+        raise InputError(f'{path}: missing column \'t\' (the header must start with t, '
+                         f'then {", ".join(names)})')
+    allowed = {'t'} | set(names) | {n + '_dot' for n in names} | {n + '_ddot' for n in names}
+    unknown = [c for c in table if c not in allowed]
+    if unknown:
+        raise InputError(f'{path}: unknown column {unknown[0]!r} (outputs of this system: '
+                         f'{", ".join(names)}, optionally with _dot and _ddot)')
+    missing = [n for n in names if n not in table]
+    if missing:
+        raise InputError(f'{path}: missing column {missing[0]!r} (outputs of this system: '
+                         f'{", ".join(names)})')
+    t = np.asarray(table['t'])
+    if len(t) < 2:
+        raise InputError(f'{path}: {len(t)} data rows; a trajectory needs at least 2')
+    dt = np.diff(t)
+    bad = np.flatnonzero(~(dt > 0))
+    if bad.size:
+        i = int(bad[0]) + 1
+        raise InputError(f'{path}: row {rows[i]}, column \'t\': times must be strictly '
+                         f'increasing ({t[i]:g} after {t[i - 1]:g})')
+    y = np.column_stack([table[n] for n in names])
+    yd = ydd = None
+    has_d = [n + '_dot' in table for n in names]
+    has_dd = [n + '_ddot' in table for n in names]
+    if any(has_d):
+        if not all(has_d):
+            raise InputError(f'{path}: give _dot for every output or for none '
+                             f'(missing {names[has_d.index(False)]}_dot)')
+        yd = np.column_stack([table[n + '_dot'] for n in names])
+    if any(has_dd):
+        if not all(has_dd) or yd is None:
+            which = names[has_dd.index(False)] + '_ddot' if not all(has_dd) else names[0] + '_dot'
+            raise InputError(f'{path}: give _ddot for every output, together with _dot '
+                             f'(missing {which})')
+        ydd = np.column_stack([table[n + '_ddot'] for n in names])
+    return TrajectoryData(t=t, y=y, yd=yd, ydd=ydd, names=names)
+
+
+def read_params(path: str) -> dict[str, Any]:
+    """A flat YAML mapping name: value, or a ROS parameter file node: {ros__parameters}."""
+    text = _read_text(path)
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, 'problem_mark', None)
+        where = f'line {mark.line + 1}: ' if mark else ''
+        raise InputError(f'{path}: {where}not valid YAML') from None
+    if doc is None:
+        return {}
+    if not isinstance(doc, Mapping):
+        raise InputError(f'{path}: expected a mapping name: value')
+    if len(doc) >= 1 and all(isinstance(v, Mapping) and 'ros__parameters' in v
+                             for v in doc.values()):
+        merged: dict[str, Any] = {}
+        for v in doc.values():
+            params = v['ros__parameters'] or {}
+            if not isinstance(params, Mapping):
+                raise InputError(f'{path}: ros__parameters must be a mapping')
+            merged.update(params)
+        doc = merged
+    out = {}
+    for key, value in doc.items():
+        if isinstance(value, Mapping):
+            raise InputError(f'{path}: parameter {key!r}: nested mappings are not parameters')
+        out[str(key)] = value
+    return out
+
+
+def model_params(params: Mapping[str, Any], model_param_names: Sequence[str],
+                 extra_allowed: Sequence[str] = ()) -> dict[str, Any]:
+    """The model's parameters out of a ROS-style file that may also hold node settings."""
+    keep = set(model_param_names) | set(extra_allowed)
+    return {k: v for k, v in params.items() if k in keep}
+
+
+def write_result_csv(path: str, t, q, v, u, names_q, names_v, names_u, *,
+                     status_comment: str | None = None) -> None:
+    """Header t, q.<name>.., v.<name>.., u.<name>..; refuses to write non-finite values."""
+    data = np.column_stack([t, q, v, u])
+    if not np.all(np.isfinite(data)):
+        raise ValueError('refusing to write non-finite values')
+    tmp = path + '.part'
+    with open(tmp, 'w', newline='') as f:
+        if status_comment:
+            f.write(f'# {status_comment}\n')
+        w = csv.writer(f)
+        w.writerow(['t'] + [f'q.{n}' for n in names_q] + [f'v.{n}' for n in names_v]
+                   + [f'u.{n}' for n in names_u])
+        for row in data:
+            w.writerow([repr(float(x)) for x in row])
+    os.replace(tmp, path)

@@ -1,0 +1,380 @@
+"""Inverse simulation: the servo-constraint DAE (paper eq. 5.2) solved step by step.
+
+A solver is a stepper plus a driver (as in scipy.integrate):
+
+* ``InverseStepper`` keeps the discrete history (BDF needs the last k positions and
+  velocities), the status and the counters, and advances any number of steps per call in
+  one compiled kernel call (``advance``). The contract a method must meet: given the
+  history at t_n and gamma, gamma'' at t_{n+1}.., return q, v, u (and the multipliers mu,
+  accelerations w) that satisfy the discretized (5.2) to Newton tolerance, or stop with a
+  status code and the step where it failed. Methods: 'euler' (the paper's backward Euler,
+  5.3) and 'bdf2'..'bdf4' (same DAE, higher order; index-3 BDF, Brenan-Campbell-Petzold).
+* ``solve`` is the driver: consistent start, the whole trajectory, a ``Result``.
+
+Consistent start (METHOD.md): at rest, the history is the static equilibrium
+Q(q, 0, u) = 0, Phi(q) = gamma(t0). In motion, the history is made by a run-in: starting
+from the quasi-steady state of the constant-velocity motion gamma0 + gamma0' (t - t0), the
+same method is run over [t0 - T, t0] on a degree-9 bridge that meets gamma's derivatives
+0..4 at t0. The state at t0 is then the discrete solution itself (no (v1 - v0)/h = q''/2
+jump at the first step) and the first row of the result carries a consistent u.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from .kernel import (PREDICTOR_DEPTH, STATUS_MARGIN, STATUS_OK, STATUS_TEXT, Kernel,
+                     WindowOut)
+from .model import Model
+from .symbolic import Symbolic, numeric, symbolic
+from .trajectory import Join, Trajectory, derivatives_at
+
+METHODS = {'euler': 1, 'bdf2': 2, 'bdf3': 3, 'bdf4': 4}
+DEFAULT_METHOD = 'euler'
+RTOL = 1e-10            # Newton: scaled step |dz_i| <= ATOL + RTOL |z_i| ends the iteration
+ATOL = 1e-10
+MAX_ITER = 12
+REST_TOL = 1e-12        # |gamma^(k)(t0)| below this (k = 1..4): a start at rest
+RUN_IN = 1.0            # s, length of the run-in for a start in motion
+RUN_IN_MIN_STEPS = 40
+
+
+class SolveError(ValueError):
+    """Bad use of the solver (arguments, shapes)."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class Options:
+    dt: float = 1e-3
+    method: str = DEFAULT_METHOD
+    rtol: float = RTOL
+    atol: float = ATOL
+    max_iter: int = MAX_ITER
+    run_in: float = RUN_IN
+    compiled: bool | None = None
+    check_margins: bool = True
+
+    def __post_init__(self):
+        if not (isinstance(self.dt, (int, float)) and math.isfinite(self.dt) and self.dt > 0):
+            raise SolveError(f'dt must be a positive number of seconds, got {self.dt!r}')
+        if self.method not in METHODS:
+            raise SolveError(f'unknown method {self.method!r} (one of: {", ".join(METHODS)})')
+        if self.max_iter < 1:
+            raise SolveError(f'max_iter must be >= 1, got {self.max_iter}')
+
+
+@dataclass
+class Counters:
+    steps: int = 0
+    newton_iterations: int = 0
+    residual_evaluations: int = 0
+    jacobian_evaluations: int = 0
+
+    def add(self, out: WindowOut) -> None:
+        self.steps += out.steps
+        self.newton_iterations += out.newton_iterations
+        self.residual_evaluations += out.evaluations
+        self.jacobian_evaluations += out.evaluations
+
+
+@dataclass(frozen=True)
+class Result:
+    """Outcome of an inverse simulation. Rows are time steps; ``t[0]`` is the start.
+
+    status: 'success', 'infeasible' (a feasibility margin failed: slack rope, limits) or
+    'failed' (Newton, singular Jacobian, non-finite values). On failure the arrays hold
+    the part solved before ``t_fail``.
+    """
+    status: str
+    message: str
+    t_fail: float | None
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    u: np.ndarray
+    mu: np.ndarray
+    a: np.ndarray
+    iterations: np.ndarray
+    counters: Counters
+    method: str
+    dt: float
+
+    @property
+    def success(self) -> bool:
+        return self.status == 'success'
+
+
+class Problem:
+    """A model with parameter values: everything but the motion."""
+
+    def __init__(self, model: Model, params: Mapping[str, Any] | None = None, *,
+                 compiled: bool | None = None):
+        self.model = model
+        self.params = model.parameter_values(params)
+        self.p = model.parameter_vector(self.params)
+        self.sym: Symbolic = symbolic(model)
+        self._kernel: Kernel | None = None
+        self._compiled = compiled
+
+    @property
+    def kernel(self) -> Kernel:
+        if self._kernel is None:
+            self._kernel = Kernel(self.sym, compiled=self._compiled)
+        return self._kernel
+
+    # numeric helpers
+    def M(self, q):
+        return numeric(self.sym.f_M, q, self.p)
+
+    def Q(self, q, v, u):
+        return numeric(self.sym.f_Q, q, v, u, self.p).ravel()
+
+    def Phi(self, q):
+        return numeric(self.sym.f_Phi, q, self.p).ravel()
+
+    def C(self, q):
+        return numeric(self.sym.f_C, q, self.p)
+
+    def A(self, q):
+        return numeric(self.sym.f_A, q, self.p)
+
+    def Bt(self, q, v, u):
+        return numeric(self.sym.f_Bt, q, v, u, self.p)
+
+    def margins(self, q, v, u, a):
+        return numeric(self.sym.f_margins, q, v, u, a, self.p).ravel()
+
+    def accel(self, q, v, u):
+        return np.linalg.solve(self.M(q), self.Q(q, v, u))
+
+    def nominal(self, y0: np.ndarray) -> np.ndarray:
+        if self.model.nominal is None:
+            return np.zeros(self.model.n)
+        try:
+            return np.asarray(self.model.nominal(self.params, y0), dtype=float)
+        except TypeError:
+            return np.asarray(self.model.nominal(self.params), dtype=float)
+
+
+@dataclass
+class State:
+    """The discrete history of a stepper at one time (enough to continue from there)."""
+    t: float
+    qh: np.ndarray
+    vh: np.ndarray
+    zp: np.ndarray
+    npred: int
+
+    def copy(self) -> 'State':
+        return State(self.t, self.qh.copy(), self.vh.copy(), self.zp.copy(), self.npred)
+
+
+class InverseStepper:
+    """Advances the discrete solution; keeps history, status and counters."""
+
+    def __init__(self, problem: Problem, options: Options, state: State):
+        self.problem, self.options, self.state = problem, options, state
+        self.k = METHODS[options.method]
+        self.counters = Counters()
+        self.status, self.message, self.t_fail = STATUS_OK, '', None
+        L = problem.sym.layout
+        if state.qh.shape != (self.k, L.n) or state.zp.shape != (PREDICTOR_DEPTH, L.nz):
+            raise SolveError(f'state history shapes {state.qh.shape}, {state.zp.shape} do '
+                             f'not fit method {options.method} (k={self.k}, nz={L.nz})')
+
+    def advance(self, traj: Trajectory, steps: int, *, check_margins: bool | None = None
+                ) -> tuple[np.ndarray, np.ndarray, WindowOut]:
+        """``steps`` steps of size dt along ``traj``: (times, z rows, kernel output)."""
+        h = self.options.dt
+        t = self.state.t + h * np.arange(1, steps + 1)
+        gam, gamdd = traj.derivative(t, 0), traj.derivative(t, 2)
+        st = self.state
+        out = self.problem.kernel.window(
+            h=h, k=self.k, p=self.problem.p, gam=gam, gamdd=gamdd, qh=st.qh, vh=st.vh,
+            zp=st.zp, npred=st.npred, rtol=self.options.rtol, atol=self.options.atol,
+            max_iter=self.options.max_iter,
+            check_margins=self.options.check_margins if check_margins is None else check_margins)
+        self.counters.add(out)
+        st.npred = min(st.npred + out.steps, PREDICTOR_DEPTH)
+        st.t = float(self.state.t + h * out.steps) if out.status == STATUS_OK else \
+            float(t[out.steps - 1]) if out.steps else st.t
+        if out.status != STATUS_OK:
+            self.status = out.status
+            self.t_fail = float(t[out.steps])
+            self.message = self.describe_failure(out, self.t_fail)
+        return t, out.z, out
+
+    def describe_failure(self, out: WindowOut, t_fail: float) -> str:
+        if out.status == STATUS_MARGIN:
+            mg = self.problem.sym.margins[out.margin_index]
+            value = out.margins[out.steps, out.margin_index]
+            return f'infeasible at t={t_fail:.6g} s: {mg.meaning} ({mg.name} = {value:.4g})'
+        return f'failed at t={t_fail:.6g} s: {STATUS_TEXT[out.status]}'
+
+
+# --- consistent start -------------------------------------------------------------------
+
+def is_at_rest(traj: Trajectory, t0: float) -> bool:
+    d = derivatives_at(traj, t0)
+    scale = 1.0 + np.max(np.abs(d[0]))
+    return bool(np.all(np.abs(d[1:]) <= REST_TOL * scale))
+
+
+def steady_state(problem: Problem, y: np.ndarray, yd: np.ndarray, *,
+                 guess_q: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(q, v, u) with Phi(q) = y, C v = yd and Q(q, v, u) = 0 as nearly as possible.
+
+    At rest (yd = 0) this is the static equilibrium, solved exactly; in motion it is the
+    quasi-steady state that starts the run-in (the run-in removes what is left)."""
+    model, sym = problem.model, problem.sym
+    n, m = model.n, model.m
+    q0 = problem.nominal(y) if guess_q is None else guess_q
+    C0 = problem.C(q0)
+    v0 = np.linalg.lstsq(C0, yd, rcond=None)[0] if np.any(yd) else np.zeros(n)
+    x0 = np.concatenate([q0, v0, np.zeros(m)])
+    reg = 1e-6
+    fixed_v = not np.any(yd)
+    p = problem.p
+
+    def unpack(x):
+        return x[:n], (np.zeros(n) if fixed_v else x[n:2 * n]), x[2 * n:]
+
+    def resid(x):
+        q, v, u = unpack(x)
+        r = [problem.Phi(q) - y, problem.Q(q, v, u)]
+        if not fixed_v:
+            r.append(problem.C(q) @ v - yd)
+        r.append(reg * (x - x0))
+        return np.concatenate(r)
+
+    sol = least_squares(resid, x0, method='lm', xtol=1e-15, ftol=1e-15, gtol=1e-15,
+                        max_nfev=2000)
+    q, v, u = unpack(sol.x)
+    if fixed_v:
+        q, u = _polish_equilibrium(problem, y, q, u)
+    return q, v, u
+
+
+def _polish_equilibrium(problem: Problem, y, q, u, iters: int = 20):
+    """Newton on the square system Q(q, 0, u) = 0, Phi(q) = y (removes the regularization)."""
+    import casadi as ca
+    sym, n = problem.sym, problem.model.n
+    s = sym.s
+    x = ca.vertcat(s.q, s.u)
+    F = ca.vertcat(ca.substitute(sym.Q, s.v, ca.DM.zeros(n)), sym.Phi)
+    f = ca.Function('eq', [x, sym.pvec], [F, ca.jacobian(F, x)])
+    xk = np.concatenate([q, u])
+    for _ in range(iters):
+        r, J = (np.array(a.full()) for a in f(xk, problem.p))
+        r = r.ravel() - np.concatenate([np.zeros(n), y])
+        try:
+            dx = np.linalg.lstsq(J, -r, rcond=None)[0]
+        except np.linalg.LinAlgError:
+            break
+        xk = xk + dx
+        if np.max(np.abs(dx)) < 1e-14 * (1 + np.max(np.abs(xk))):
+            break
+    return xk[:n], xk[n:]
+
+
+def rest_state(problem: Problem, options: Options, t0: float, q, u) -> State:
+    k, L = METHODS[options.method], problem.sym.layout
+    z = np.zeros(L.nz)
+    z[L.q], z[L.u] = q, u
+    return State(t=t0, qh=np.tile(q, (k, 1)), vh=np.zeros((k, L.n)),
+                 zp=np.tile(z, (PREDICTOR_DEPTH, 1)), npred=1)
+
+
+def steady_history(problem: Problem, options: Options, t: float, q, v, u) -> State:
+    k, L = METHODS[options.method], problem.sym.layout
+    qdot = problem.A(q) @ v
+    h = options.dt
+    qh = np.array([q - j * h * qdot for j in range(k)])
+    z = np.zeros(L.nz)
+    z[L.q], z[L.v], z[L.u] = q, v, u
+    zp = np.array([z] * PREDICTOR_DEPTH)
+    for j in range(PREDICTOR_DEPTH):
+        zp[j, L.q] = q - j * h * qdot
+    return State(t=t, qh=qh, vh=np.tile(v, (k, 1)), zp=zp, npred=PREDICTOR_DEPTH)
+
+
+@dataclass(frozen=True)
+class Start:
+    state: State
+    z0: np.ndarray          # the solution row at t0 (q, v, u, mu, w)
+    at_rest: bool
+    run_in: InverseStepper | None = None
+
+
+def consistent_start(problem: Problem, traj: Trajectory, options: Options,
+                     t0: float | None = None) -> Start:
+    """The discrete history at t0 that continues the motion without a start-up jump."""
+    t0 = traj.t0 if t0 is None else t0
+    d = derivatives_at(traj, t0)
+    L = problem.sym.layout
+    if is_at_rest(traj, t0):
+        q, _, u = steady_state(problem, d[0], np.zeros_like(d[0]))
+        state = rest_state(problem, options, t0, q, u)
+        return Start(state=state, z0=state.zp[0].copy(), at_rest=True)
+    T = max(options.run_in, RUN_IN_MIN_STEPS * options.dt)
+    steps = int(math.ceil(T / options.dt - 1e-9))
+    ts = t0 - steps * options.dt
+    line = np.zeros_like(d)
+    line[0], line[1] = d[0] + d[1] * (ts - t0), d[1]
+    bridge = Join(ts, line, t0, d)
+    q, v, u = steady_state(problem, line[0], line[1])
+    stepper = InverseStepper(problem, options, steady_history(problem, options, ts, q, v, u))
+    _, z, out = stepper.advance(bridge, steps, check_margins=False)
+    if out.status != STATUS_OK:
+        raise StartError(f'no consistent start at t={t0:.6g} s: the run-in '
+                         f'{stepper.message.split(":", 1)[-1].strip()}')
+    stepper.state.t = t0
+    return Start(state=stepper.state, z0=z[-1].copy(), at_rest=False, run_in=stepper)
+
+
+class StartError(RuntimeError):
+    pass
+
+
+# --- the driver -------------------------------------------------------------------------
+
+def solve(problem: Problem, traj: Trajectory, options: Options | None = None, *,
+          t_end: float | None = None) -> Result:
+    """Inverse simulation of ``traj`` from its start to ``t_end`` (default: its end)."""
+    options = options or Options()
+    t0 = traj.t0
+    t_end = traj.t_end if t_end is None else t_end
+    steps = int(math.floor((t_end - t0) / options.dt + 1e-9))
+    if steps < 1:
+        raise SolveError(f'the trajectory ({t_end - t0:.6g} s) is shorter than one step '
+                         f'(dt = {options.dt:g} s)')
+    L = problem.sym.layout
+    try:
+        start = consistent_start(problem, traj, options)
+    except StartError as exc:
+        return _result(problem, options, 'failed', str(exc), t0, np.array([t0]),
+                       np.full((1, L.nz), np.nan)[:0], np.zeros(0, int), Counters())
+    stepper = InverseStepper(problem, options, start.state)
+    t, z, out = stepper.advance(traj, steps)
+    times = np.concatenate([[t0], t[:out.steps]])
+    rows = np.vstack([start.z0, z[:out.steps]])
+    iters = np.concatenate([[0], out.iters[:out.steps]])
+    if out.status == STATUS_OK:
+        return _result(problem, options, 'success', f'solved {steps} steps', None, times, rows,
+                       iters, stepper.counters)
+    status = 'infeasible' if out.status == STATUS_MARGIN else 'failed'
+    return _result(problem, options, status, stepper.message, stepper.t_fail, times, rows,
+                   iters, stepper.counters)
+
+
+def _result(problem, options, status, message, t_fail, t, rows, iters, counters) -> Result:
+    L = problem.sym.layout
+    rows = rows.reshape(-1, L.nz)
+    return Result(status=status, message=message, t_fail=t_fail, t=t[:len(rows)],
+                  q=rows[:, L.q], v=rows[:, L.v], u=rows[:, L.u], mu=rows[:, L.mu],
+                  a=rows[:, L.w], iterations=iters, counters=counters,
+                  method=options.method, dt=options.dt)
