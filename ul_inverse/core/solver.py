@@ -172,6 +172,19 @@ class State:
     def copy(self) -> 'State':
         return State(self.t, self.qh.copy(), self.vh.copy(), self.zp.copy(), self.npred)
 
+    @classmethod
+    def from_rows(cls, t: float, rows: np.ndarray, k: int, layout) -> 'State':
+        """The history at the last of ``rows`` (solution rows z, oldest first, at least
+        max(k, 3) of them, spaced by the step of the method): continue from there."""
+        need = max(k, PREDICTOR_DEPTH)
+        if len(rows) < need:
+            raise SolveError(f'{len(rows)} rows given, {need} needed for the history')
+        recent = rows[::-1][:need]          # newest first
+        # copies: the kernel advances the history in place
+        return cls(t=float(t), qh=np.array(recent[:k, layout.q], order='C'),
+                   vh=np.array(recent[:k, layout.v], order='C'),
+                   zp=np.array(recent[:PREDICTOR_DEPTH], order='C'), npred=PREDICTOR_DEPTH)
+
 
 class InverseStepper:
     """Advances the discrete solution; keeps history, status and counters."""
