@@ -11,12 +11,15 @@ A solver is a stepper plus a driver (as in scipy.integrate):
   5.3) and 'bdf2'..'bdf4' (same DAE, higher order; index-3 BDF, Brenan-Campbell-Petzold).
 * ``solve`` is the driver: consistent start, the whole trajectory, a ``Result``.
 
-Consistent start (METHOD.md): at rest, the history is the static equilibrium
-Q(q, 0, u) = 0, Phi(q) = gamma(t0). In motion, the history is made by a run-in: starting
-from the quasi-steady state of the constant-velocity motion gamma0 + gamma0' (t - t0), the
-same method is run over [t0 - T, t0] on a degree-9 bridge that meets gamma's derivatives
-0..4 at t0. The state at t0 is then the discrete solution itself (no (v1 - v0)/h = q''/2
-jump at the first step) and the first row of the result carries a consistent u.
+Consistent start (METHOD.md): at rest (all derivatives of gamma vanish at t0), the history
+is the static equilibrium Q(q, 0, u) = 0, Phi(q) = gamma(t0). Otherwise the history is made
+by a run-in: starting from the quasi-steady state of the constant-velocity motion
+gamma0 + gamma0' (t - t0), the same method is run over [t0 - T, t0] on a bridge that meets
+the derivatives 0..8 of gamma at t0. The state at t0 is then the discrete solution itself
+(no (v1 - v0)/h = q''/2 jump at the first step). The exact state depends on gamma and its
+first four derivatives at t0 only, so a motion that leaves rest (a rest-to-rest move) still
+starts from the static equilibrium; and the history before t0 is smooth enough for BDF-k to
+keep its order from the first step (u needs gamma in C^(k+4) across t0).
 """
 from __future__ import annotations
 
@@ -31,14 +34,14 @@ from .kernel import (PREDICTOR_DEPTH, STATUS_MARGIN, STATUS_OK, STATUS_TEXT, Ker
                      WindowOut)
 from .model import Model
 from .symbolic import Symbolic, numeric, symbolic
-from .trajectory import Join, Trajectory, derivatives_at
+from .trajectory import JOIN_ORDER, MAX_ORDER, Join, Trajectory, derivatives_at
 
 METHODS = {'euler': 1, 'bdf2': 2, 'bdf3': 3, 'bdf4': 4}
 DEFAULT_METHOD = 'euler'
 RTOL = 1e-10            # Newton: scaled step |dz_i| <= ATOL + RTOL |z_i| ends the iteration
 ATOL = 1e-10
 MAX_ITER = 12
-REST_TOL = 1e-12        # |gamma^(k)(t0)| below this (k = 1..4): a start at rest
+REST_TOL = 1e-12        # |gamma^(k)(t0)| below this (k = 1..8): a start at rest
 RUN_IN = 1.0            # s, length of the run-in for a start in motion
 RUN_IN_MIN_STEPS = 40
 
@@ -232,7 +235,8 @@ class InverseStepper:
 # --- consistent start -------------------------------------------------------------------
 
 def is_at_rest(traj: Trajectory, t0: float) -> bool:
-    d = derivatives_at(traj, t0)
+    """All derivatives 1..8 vanish at t0: the motion starts from rest, smoothly."""
+    d = derivatives_at(traj, t0, MAX_ORDER)
     scale = 1.0 + np.max(np.abs(d[0]))
     return bool(np.all(np.abs(d[1:]) <= REST_TOL * scale))
 
@@ -327,7 +331,7 @@ def consistent_start(problem: Problem, traj: Trajectory, options: Options,
                      t0: float | None = None) -> Start:
     """The discrete history at t0 that continues the motion without a start-up jump."""
     t0 = traj.t0 if t0 is None else t0
-    d = derivatives_at(traj, t0)
+    d = derivatives_at(traj, t0, JOIN_ORDER)
     L = problem.sym.layout
     if is_at_rest(traj, t0):
         q, _, u = steady_state(problem, d[0], np.zeros_like(d[0]))

@@ -1,14 +1,15 @@
 """Desired outputs gamma(t): from samples, rest-to-rest moves, and smooth joins.
 
-Every trajectory answers ``derivative(t, order)`` for order 0..4 (arrays (len(t), m)), so
-the solver gets gamma and gamma'' and the consistent start gets up to gamma''''.
+Every trajectory answers ``derivative(t, order)`` for order 0..8 (arrays (len(t), m)): the
+solver uses gamma and gamma''; the consistent start and the joins match up to gamma^(8),
+because a BDF-k step needs u (which depends on gamma^(4)) to be C^k where it starts.
 
 * ``Sampled``: quintic Hermite per interval when velocities and accelerations are given
   (C2 at the samples), else an interpolating quintic B-spline (C4) through the samples.
 * ``RestToRest``: y0 -> y1 in time T with the degree-9 polynomial whose derivatives 1..4
   vanish at both ends (smooth to the 4th derivative).
-* ``Join``: a degree-9 Hermite bridge on [ta, tb] that matches derivatives 0..4 of one
-  trajectory at ta and of another at tb (C4 joins: run-in, goal splices).
+* ``Join``: a Hermite bridge on [ta, tb] that matches derivatives 0..K of one trajectory at
+  ta and of another at tb (degree 2K + 1; K = 8 by default: run-in, goal splices).
 * ``Piecewise``: trajectories one after another in time.
 Outside its interval a trajectory holds its end value (derivatives 0).
 """
@@ -21,7 +22,8 @@ from typing import Protocol, Sequence
 import numpy as np
 from scipy.interpolate import PPoly, make_interp_spline
 
-MAX_ORDER = 4
+MAX_ORDER = 8      # highest derivative any trajectory answers
+JOIN_ORDER = 8     # derivatives matched by Join at both ends
 
 
 class Trajectory(Protocol):
@@ -95,43 +97,65 @@ class Sampled(_Poly):
         super().__init__(pp, t[0], t[-1], y.shape[1])
 
 
-def _smoothstep9(n_derivs: int = MAX_ORDER) -> np.ndarray:
-    # s(tau) = 126 tau^5 - 420 tau^6 + 540 tau^7 - 315 tau^8 + 70 tau^9, highest power first
-    return np.array([70.0, -315.0, 540.0, -420.0, 126.0, 0, 0, 0, 0, 0])
+class Join:
+    """Bridge on [ta, tb] whose derivatives 0..K equal ``da`` at ta and ``db`` at tb
+    (da, db: (K + 1, m)): the polynomial of degree n = 2K + 1.
 
-
-class RestToRest(_Poly):
-    def __init__(self, y0: Sequence[float], y1: Sequence[float], t0: float, duration: float):
-        if not duration > 0:
-            raise ValueError(f'duration must be > 0, got {duration}')
-        y0, y1 = np.asarray(y0, float), np.asarray(y1, float)
-        s = _smoothstep9()
-        T = float(duration)
-        scale = T ** -np.arange(9, -1, -1.0)          # tau = (t - t0) / T
-        c = (s * scale)[:, None, None] * (y1 - y0)[None, None, :]
-        c[-1, 0, :] += y0
-        super().__init__(PPoly(c, np.array([t0, t0 + T])), t0, t0 + T, len(y0))
-
-
-class Join(_Poly):
-    """Degree-9 bridge on [ta, tb]: derivatives 0..4 equal ``da`` at ta and ``db`` at tb."""
+    Held in the Bernstein basis on tau = (t - ta)/T and evaluated by de Casteljau's
+    algorithm, which has no cancellation beyond the size of the control points: the solver
+    turns noise in gamma into noise in u amplified by 1/h^2, and the monomial form of a
+    degree-9..17 bridge loses several digits near its ends."""
 
     def __init__(self, ta: float, da: np.ndarray, tb: float, db: np.ndarray):
         T = tb - ta
         if not T > 0:
             raise ValueError('a join needs tb > ta')
         da, db = np.asarray(da, float), np.asarray(db, float)
-        m = da.shape[1]
-        A = np.zeros((10, 10))
-        for k in range(5):            # rows: derivative k at x = 0 and at x = T
-            for j in range(k, 10):
-                coef = math.factorial(j) / math.factorial(j - k)
-                A[k, j] = coef if j == k else 0.0
-                A[5 + k, j] = coef * T ** (j - k)
-        rhs = np.vstack([da[:5], db[:5]])
-        coeffs = np.linalg.solve(A, rhs)        # ascending powers, (10, m)
-        c = coeffs[::-1][:, None, :]
-        super().__init__(PPoly(c, np.array([ta, tb])), ta, tb, m)
+        if da.shape != db.shape:
+            raise ValueError(f'join ends differ in shape: {da.shape} and {db.shape}')
+        K, self.m = da.shape[0] - 1, da.shape[1]
+        self.t0, self.t_end, self.T = float(ta), float(tb), float(T)
+        n = 2 * K + 1
+        b = np.zeros((n + 1, self.m))
+        # p^(r)(0) = n!/(n-r)! Delta^r b_0 / T^r, p^(r)(1) = n!/(n-r)! nabla^r b_n / T^r
+        for r in range(K + 1):
+            fwd = da[r] * T ** r * math.factorial(n - r) / math.factorial(n)
+            bwd = db[r] * T ** r * math.factorial(n - r) / math.factorial(n)
+            # b_r = Delta^r b_0 - sum_{i<r} C(r,i) (-1)^(r-i) b_i
+            b[r] = fwd - sum(math.comb(r, i) * (-1) ** (r - i) * b[i] for i in range(r))
+            # b_{n-r} = (-1)^r (nabla^r b_n - sum_{i<r} C(r,i) (-1)^i b_{n-i}) 
+            b[n - r] = (-1) ** r * (bwd - sum(math.comb(r, i) * (-1) ** i * b[n - i]
+                                              for i in range(r)))
+        self._ctrl = [b]
+        for r in range(1, MAX_ORDER + 1):       # control points of the derivatives in tau
+            prev = self._ctrl[-1]
+            deg = len(prev) - 1
+            self._ctrl.append(deg * np.diff(prev, axis=0) if deg > 0 else np.zeros((1, self.m)))
+
+    def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        tau = np.clip((t - self.t0) / self.T, 0.0, 1.0)[:, None, None]
+        pts = np.broadcast_to(self._ctrl[order], (len(t),) + self._ctrl[order].shape).copy()
+        while pts.shape[1] > 1:                 # de Casteljau
+            pts = (1.0 - tau) * pts[:, :-1] + tau * pts[:, 1:]
+        out = pts[:, 0] / self.T ** order
+        if order > 0:
+            out[(t < self.t0) | (t > self.t_end)] = 0.0
+        return out
+
+
+class RestToRest(Join):
+    """y0 -> y1 in ``duration`` from t0: the degree-9 polynomial with derivatives 1..4 zero at
+    both ends (126 tau^5 - 420 tau^6 + 540 tau^7 - 315 tau^8 + 70 tau^9), evaluated
+    around the nearer end like every Join."""
+
+    def __init__(self, y0: Sequence[float], y1: Sequence[float], t0: float, duration: float):
+        if not duration > 0:
+            raise ValueError(f'duration must be > 0, got {duration}')
+        y0, y1 = np.atleast_1d(np.asarray(y0, float)), np.atleast_1d(np.asarray(y1, float))
+        da, db = np.zeros((5, len(y0))), np.zeros((5, len(y0)))
+        da[0], db[0] = y0, y1
+        super().__init__(t0, da, t0 + duration, db)
 
 
 @dataclass
