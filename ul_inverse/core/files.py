@@ -145,15 +145,15 @@ def _table_to_trajectory(path: str, table: dict[str, list[float]], rows: list[in
     if 't' not in table:
         raise InputError(f'{path}: missing column \'t\' (the header must start with t, '
                          f'then {", ".join(names)})')
+    missing = [n for n in names if n not in table]
+    if missing:
+        raise InputError(f'{path}: missing column {missing[0]!r} (outputs of this system: '
+                         f'{", ".join(names)})')
     allowed = {'t'} | set(names) | {n + '_dot' for n in names} | {n + '_ddot' for n in names}
     unknown = [c for c in table if c not in allowed]
     if unknown:
         raise InputError(f'{path}: unknown column {unknown[0]!r} (outputs of this system: '
                          f'{", ".join(names)}, optionally with _dot and _ddot)')
-    missing = [n for n in names if n not in table]
-    if missing:
-        raise InputError(f'{path}: missing column {missing[0]!r} (outputs of this system: '
-                         f'{", ".join(names)})')
     t = np.asarray(table['t'])
     if len(t) < 2:
         raise InputError(f'{path}: {len(t)} data rows; a trajectory needs at least 2')

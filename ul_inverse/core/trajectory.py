@@ -45,14 +45,17 @@ def derivatives_at(traj: Trajectory, t: float, upto: int = MAX_ORDER) -> np.ndar
 
 
 class _Poly:
-    """A vector polynomial trajectory held at its ends outside [t0, t_end]."""
+    """A vector piecewise polynomial (PPoly or BSpline) held at its ends outside [t0, t_end]."""
 
-    def __init__(self, pp: PPoly, t0: float, t_end: float, m: int):
-        self.pp, self.t0, self.t_end, self.m = pp, float(t0), float(t_end), m
-        self._derivs = [pp] + [pp.derivative(k) for k in range(1, MAX_ORDER + 1)]
+    def __init__(self, pp, t0: float, t_end: float, m: int, degree: int):
+        self.t0, self.t_end, self.m = float(t0), float(t_end), m
+        self._derivs = [pp] + [pp.derivative(k) if k <= degree else None
+                               for k in range(1, MAX_ORDER + 1)]
 
     def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
         t = np.atleast_1d(np.asarray(t, dtype=float))
+        if self._derivs[order] is None:
+            return np.zeros((len(t), self.m))
         tc = np.clip(t, self.t0, self.t_end)
         out = np.asarray(self._derivs[order](tc)).reshape(len(t), self.m)
         if order > 0:
@@ -83,18 +86,18 @@ class Sampled(_Poly):
         if not np.all(np.diff(t) > 0):
             raise ValueError('trajectory times must be strictly increasing')
         if yd is not None and ydd is not None:
-            pp = hermite_quintic(t, y, np.reshape(yd, y.shape), np.reshape(ydd, y.shape))
+            pp, k = hermite_quintic(t, y, np.reshape(yd, y.shape), np.reshape(ydd, y.shape)), 5
         elif yd is not None:
             # slopes only: quintic Hermite with curvatures from a C1 fit of the slopes
             yd = np.reshape(yd, y.shape)
             ydd = np.gradient(yd, t, axis=0, edge_order=2 if len(t) > 2 else 1)
-            pp = hermite_quintic(t, y, yd, ydd)
+            pp, k = hermite_quintic(t, y, yd, ydd), 5
         else:
             k = min(5, len(t) - 1)
             if k % 2 == 0:
                 k -= 1    # odd degrees interpolate with symmetric end conditions
-            pp = PPoly.from_spline(make_interp_spline(t, y, k=k))
-        super().__init__(pp, t[0], t[-1], y.shape[1])
+            pp = make_interp_spline(t, y, k=k)
+        super().__init__(pp, t[0], t[-1], y.shape[1], k)
 
 
 class Join:

@@ -1,0 +1,150 @@
+"""The command line as a user meets it: analyze, solve, and every kind of bad input."""
+import csv
+import json
+import os
+import subprocess
+
+import numpy as np
+import pytest
+
+from conftest import VENV_BIN
+
+CLI = os.path.join(VENV_BIN, 'ul-inverse')
+
+
+def run(*args, cwd=None):
+    return subprocess.run([CLI, *args], capture_output=True, text=True, timeout=120, cwd=cwd)
+
+
+def write(path, text):
+    path.write_text(text)
+    return str(path)
+
+
+def good_csv(tmp_path, name='traj.csv'):
+    rows = ['t,s'] + [f'{0.05 * i:.2f},{0.5 + 0.01 * i ** 2 / 10:.6f}' for i in range(21)]
+    return write(tmp_path / name, '\n'.join(rows) + '\n')
+
+
+@pytest.mark.parametrize('system, expected', [
+    ('two_mass', dict(n=2, m=1, k=1, p=0, rank_CB=2, realization='tangent')),
+    ('elastic_arm', dict(n=4, m=2, k=2, p=0, rank_CB=4, realization='tangent')),
+])
+def test_analyze_prints_the_structure_as_json(system, expected):
+    proc = run('analyze', system)
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    assert {k: doc[k] for k in expected} == expected
+    assert doc['samples'] > 10     # computed along a trajectory, not taken from a table
+
+
+def test_solve_writes_the_result_csv_with_the_contract_header(tmp_path):
+    out = tmp_path / 'out.csv'
+    proc = run('solve', 'two_mass', '--trajectory', good_csv(tmp_path), '--dt', '0.01',
+               '--out', str(out))
+    assert proc.returncode == 0, proc.stderr
+    with open(out) as f:
+        rows = list(csv.reader(f))
+    assert rows[0] == ['t', 'q.x1', 'q.x2', 'v.x1', 'v.x2', 'u.F']
+    data = np.array(rows[1:], dtype=float)
+    assert data[0, 0] == 0.0 and len(data) == 101
+    assert np.all(np.isfinite(data))
+
+
+def test_solve_reads_parameters_from_a_flat_or_a_ros_file(tmp_path):
+    flat = write(tmp_path / 'flat.yaml', 'm1: 2.0\nk: 50.0\n')
+    ros = write(tmp_path / 'ros.yaml', '/**:\n  ros__parameters:\n    m1: 2.0\n    k: 50.0\n')
+    outs = []
+    for params in (flat, ros):
+        out = tmp_path / f'{os.path.basename(params)}.csv'
+        proc = run('solve', 'two_mass', '--trajectory', good_csv(tmp_path), '--dt', '0.01',
+                   '--params', params, '--out', str(out))
+        assert proc.returncode == 0, proc.stderr
+        outs.append(out.read_text())
+    assert outs[0] == outs[1]
+
+
+BAD_TRAJECTORIES = {
+    'missing_column': ('t,x\n0,0\n1,1\n', "missing column 's'"),
+    'unknown_column': ('t,s,bogus\n0,0,0\n1,1,1\n', "unknown column 'bogus'"),
+    'no_t': ('s\n0\n1\n', "missing column 't'"),
+    'times_not_increasing': ('t,s\n0,0\n0.5,0.1\n0.5,0.2\n1,0.3\n', r'row 4, column .t.: times must be strictly increasing'),
+    'times_unsorted': ('t,s\n0,0\n0.6,0.1\n0.5,0.2\n', 'row 4'),
+    'nan': ('t,s\n0,0\n0.5,nan\n1,0.3\n', r"row 3, column 's': nan is not a finite number"),
+    'inf': ('t,s\n0,0\n0.5,0.1\n1,inf\n', r"row 4, column 's': inf is not a finite number"),
+    'text': ('t,s\n0,0\n0.5,abc\n1,1\n', r"row 3, column 's': not a number: 'abc'"),
+    'ragged': ('t,s\n0,0\n0.5\n1,1\n', r'row 3: 1 values for 2 columns'),
+    'empty': ('', 'empty file'),
+    'one_row': ('t,s\n0,0\n', 'at least 2'),
+    'partial_derivatives': ('t,s,s_ddot\n0,0,0\n1,1,0\n', 'give _ddot for every output, together with _dot'),
+}
+
+
+@pytest.mark.parametrize('name', BAD_TRAJECTORIES)
+def test_a_bad_trajectory_gets_one_line_naming_the_place_and_writes_nothing(tmp_path, name):
+    text, match = BAD_TRAJECTORIES[name]
+    path = write(tmp_path / f'{name}.csv', text)
+    out = tmp_path / 'result.csv'
+    proc = run('solve', 'two_mass', '--trajectory', path, '--out', str(out))
+    assert proc.returncode != 0
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert 'Traceback' not in proc.stderr
+    assert path in lines[0]
+    import re
+    assert re.search(match, lines[0]), lines[0]
+    assert not out.exists() and not list(tmp_path.glob('result*'))
+
+
+@pytest.mark.parametrize('args, match', [
+    (['solve', 'no_such_system', '--trajectory', 'X'], "unknown system 'no_such_system'"),
+    (['solve', 'two_mass', '--trajectory', 'X', '--dt', '0'], 'dt must be a positive'),
+    (['solve', 'two_mass', '--trajectory', 'X', '--dt', '-0.001'], 'dt must be a positive'),
+    (['solve', 'two_mass', '--trajectory', 'X', '--dt', '5'], 'shorter than one step'),
+    (['solve', 'two_mass', '--trajectory', '/nonexistent/traj.csv'], "/nonexistent/traj.csv: cannot read"),
+    (['solve', 'two_mass', '--trajectory', 'X', '--params', 'P_UNKNOWN'], "unknown parameter 'mass'"),
+    (['solve', 'two_mass', '--trajectory', 'X', '--params', 'P_NAN'], "parameter 'k' must be finite"),
+    (['solve', 'two_mass', '--trajectory', 'X', '--params', 'P_TEXT'], "parameter 'k' must be a number"),
+    (['solve', 'two_mass', '--trajectory', 'BINARY'], 'not a text file'),
+    (['analyze', 'elastic_arm', '--params', 'P_LINKS'], 'links must be 1 or 2'),
+])
+def test_bad_arguments_get_one_clear_line(tmp_path, args, match):
+    files = {
+        'X': good_csv(tmp_path),
+        'P_UNKNOWN': write(tmp_path / 'unknown.yaml', 'mass: 3\n'),
+        'P_NAN': write(tmp_path / 'nan.yaml', 'k: .nan\n'),
+        'P_TEXT': write(tmp_path / 'text.yaml', 'k: stiff\n'),
+        'P_LINKS': write(tmp_path / 'links.yaml', 'links: 3\n'),
+    }
+    (tmp_path / 'binary.csv').write_bytes(b'\x00\x01\x02garbage\xff')
+    files['BINARY'] = str(tmp_path / 'binary.csv')
+    out = tmp_path / 'out.csv'
+    proc = run(*[files.get(a, a) for a in args], '--out', str(out)) if args[0] == 'solve' \
+        else run(*[files.get(a, a) for a in args])
+    assert proc.returncode != 0
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and 'Traceback' not in proc.stderr, proc.stderr
+    assert match in lines[0]
+    assert not out.exists()
+
+
+def test_yaml_trajectories_are_read_like_csv(tmp_path):
+    y = write(tmp_path / 'traj.yaml', 't: [0, 0.5, 1.0]\ns: [0.5, 0.6, 0.8]\n')
+    c = write(tmp_path / 'traj.csv', 't,s\n0,0.5\n0.5,0.6\n1.0,0.8\n')
+    outs = []
+    for path in (y, c):
+        out = tmp_path / (os.path.basename(path) + '.out.csv')
+        proc = run('solve', 'two_mass', '--trajectory', path, '--dt', '0.01', '--out', str(out))
+        assert proc.returncode == 0, proc.stderr
+        outs.append(out.read_text())
+    assert outs[0] == outs[1]
+
+
+def test_the_core_imports_no_ros():
+    code = ('import sys, ul_inverse.core.solver, ul_inverse.core.analysis, '
+            'ul_inverse.core.projection, ul_inverse.core.files, ul_inverse.core.models; '
+            'bad = [m for m in sys.modules if m.startswith(("rclpy", "rosidl", "rcl"))]; '
+            'print(bad); sys.exit(1 if bad else 0)')
+    proc = subprocess.run([os.path.join(VENV_BIN, 'python'), '-c', code], capture_output=True,
+                          text=True, timeout=60)
+    assert proc.returncode == 0, proc.stdout + proc.stderr

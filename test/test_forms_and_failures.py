@@ -1,0 +1,85 @@
+"""The multiplier form against the paper's D-projection form; failures part-way."""
+import casadi as ca
+import numpy as np
+import pytest
+
+from helpers import Sinusoid
+from ul_inverse.core.model import Equations, Model, Parameter
+from ul_inverse.core.models import get_model
+from ul_inverse.core.projection import choose_partition, solve_projection
+from ul_inverse.core.solver import Options, Problem, solve
+from ul_inverse.core.trajectory import RestToRest
+
+CASES = {
+    'two_mass': (get_model('two_mass'), {}, Sinusoid(c=[0.1], b=[0.3], a=[0.2], w=[2.0], phi=[0.4], t_end=1.0)),
+    'elastic_arm_2': (get_model('elastic_arm'), {},
+                      RestToRest([-1.5, 0.0], [-0.7, -0.6], 0.0, 1.0)),
+}
+
+
+@pytest.mark.parametrize('method', ['euler', 'bdf2'])
+@pytest.mark.parametrize('name', CASES)
+def test_the_multiplier_form_gives_the_projection_form_solution(name, method):
+    model, params, motion = CASES[name]
+    problem = Problem(model, params)
+    options = Options(dt=2e-3, method=method)
+    a = solve(problem, motion, options)
+    b, partitions = solve_projection(problem, motion, options)
+    assert a.success and b.success
+    assert np.max(np.abs(a.q - b.q)) <= 1e-10
+    assert np.max(np.abs(a.v - b.v)) <= 1e-8
+    assert np.max(np.abs(a.u - b.u)) <= 1e-6 * np.max(np.abs(a.u))
+    assert partitions
+
+
+def test_partitioning_picks_the_well_conditioned_columns():
+    C = np.array([[1e-9, 0.0, 2.0, 0.0], [0.0, 1e-9, 0.0, 3.0]])
+    assert choose_partition(C) == (0, 1)
+
+
+def cubic_output_model() -> Model:
+    """two_mass whose output is x2^3: C = [0, 3 x2^2] is singular where x2 = 0."""
+    base = get_model('two_mass')
+
+    def equations(s):
+        eq = base.equations(s)
+        return Equations(M=eq.M, Q=eq.Q, Phi=ca.vertcat(s.q[1] ** 3))
+    return Model(name='cubic', q_names=base.q_names, v_names=base.v_names,
+                 u_names=base.u_names, output_names=('s3',), parameters=base.parameters,
+                 equations=equations, nominal=lambda p, y0=None: np.array([0.5, 1.0]))
+
+
+def test_a_singular_constraint_part_way_stops_with_the_time_and_keeps_the_solved_part():
+    problem = Problem(cubic_output_model())
+    motion = RestToRest([1.0], [-1.0], 0.0, 2.0)      # x2^3 from 1 to -1: x2 passes 0
+    result = solve(problem, motion, Options(dt=1e-3))
+    assert result.status == 'failed'
+    assert 0.5 < result.t_fail < 1.5
+    assert f't={result.t_fail:.6g} s' in result.message
+    assert len(result.t) >= 500 and result.t[-1] < result.t_fail
+    assert np.all(np.isfinite(result.u))
+
+
+def test_newton_failure_is_reported_with_its_time():
+    problem = Problem(get_model('elastic_arm'))
+    motion = RestToRest([-1.5, 0.0], [-0.7, -0.6], 0.0, 1.0)
+    result = solve(problem, motion, Options(dt=1e-2, max_iter=1))
+    assert result.status == 'failed'
+    assert 'Newton did not converge' in result.message
+    assert result.t_fail is not None and f'{result.t_fail:.6g}' in result.message
+
+
+@pytest.mark.parametrize('kwargs, match', [
+    ({'dt': 0.0}, 'dt must be a positive'),
+    ({'dt': float('nan')}, 'dt must be a positive'),
+    ({'method': 'rk4'}, "unknown method 'rk4'"),
+])
+def test_bad_options_raise_with_the_argument_named(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        Options(**kwargs)
+
+
+def test_a_trajectory_shorter_than_one_step_is_refused():
+    problem = Problem(get_model('two_mass'))
+    with pytest.raises(ValueError, match='shorter than one step'):
+        solve(problem, RestToRest([0.0], [1.0], 0.0, 0.0005), Options(dt=1e-3))
