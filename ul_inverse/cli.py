@@ -65,12 +65,16 @@ def cmd_analyze(args) -> int:
     else:
         from .core.solver import steady_state
         import numpy as np
-        y0 = problem.Phi(problem.nominal(np.zeros(model.m)))
+        y0 = (np.asarray(model.rest_outputs) if model.rest_outputs is not None
+              else problem.Phi(problem.nominal(np.zeros(model.m))))
         qe, ve, ue = steady_state(problem, y0, np.zeros(model.m))
         q, v, u = qe[None], ve[None], ue[None]
     structure = analyze_states(problem, q, v, u, name=args.system)
     doc = structure.as_json()
     doc['trajectory'] = traj_path or 'static equilibrium'
+    if traj_path and not result.success:   # e.g. internal dynamics running into a limit
+        doc['notes'].append(f'the solve along the trajectory stopped ({result.message}); '
+                            'analyzed up to there')
     msg = rank_condition_message(structure)
     if msg:
         doc['error'] = msg
@@ -86,6 +90,10 @@ def cmd_solve(args) -> int:
     model, problem = load_problem(args.system, args.params)
     traj = _trajectory(model, args.trajectory)
     options = Options(dt=args.dt, method=args.method)
+    from .core.analysis import check_rank_condition
+    problem_msg = check_rank_condition(problem, traj.derivative(traj.t0, 0)[0])
+    if problem_msg:
+        raise CliError(f'{args.system}: {problem_msg}', 2)
     t_start = time.perf_counter()
     result = solve(problem, traj, options)
     elapsed = time.perf_counter() - t_start
@@ -98,10 +106,10 @@ def cmd_solve(args) -> int:
     summary = (f'{PROG}: {model.name} {result.method} dt={result.dt:g}: {result.status}, '
                f'{len(result.t) - 1} steps, {result.counters.newton_iterations / steps:.2f} '
                f'Newton iterations/step, {elapsed * 1e6 / steps:.1f} us/step')
-    print(summary, file=sys.stderr)
-    if not result.success:
+    if not result.success:     # one line: the reason (INTERFACES.md), not the summary too
         where = f'; the part solved up to then is in {written}' if written and out else ''
         raise CliError(f'{result.message}{where}', 1)
+    print(summary, file=sys.stderr)
     return 0
 
 

@@ -13,6 +13,10 @@ from typing import Any
 import numpy as np
 
 RANK_RTOL = 1e-8    # singular values below RANK_RTOL * largest count as zero
+INTERNAL_H = 1e-4   # s, step of the Euler map whose persistent modes are the internal dynamics
+PERSISTENT = 0.5    # |lambda| h below this: a mode the step does not forget
+INTERNAL_SAMPLES = 40   # states along the trajectory where the internal modes are computed
+NEUTRAL = 1e-6      # 1/s: real parts within +-NEUTRAL count as neither decaying nor growing
 
 
 @dataclass(frozen=True)
@@ -32,6 +36,7 @@ class Structure:
     rank_CB_range: tuple[int, int]
     samples: int
     notes: list[str] = field(default_factory=list)
+    internal: dict[str, Any] | None = None     # see internal_dynamics (None: there is none)
 
     def as_json(self) -> dict[str, Any]:
         return {
@@ -41,6 +46,7 @@ class Structure:
             'p_along_trajectory': list(self.p_range),
             'rank_CB_along_trajectory': list(self.rank_CB_range),
             'samples': self.samples, 'notes': self.notes,
+            'internal_dynamics': self.internal,
         }
 
 
@@ -83,11 +89,88 @@ def analyze_states(problem, q: np.ndarray, v: np.ndarray, u: np.ndarray,
                      'internal dynamics, not fixed by the outputs; check that they stay bounded')
     if p_typ != 2 * m - n:
         notes.append(f'p = {p_typ} differs from the paper\'s formula p = 2m - n = {2 * m - n}')
+    internal = internal_dynamics(problem, q, v, u)
+    if internal is not None:
+        notes.append(internal['note'])
     return Structure(system=name or model.name, n=n, m=m, k=n - m, p=p_typ, rank_CB=r_typ,
                      realization=realization(p_typ, m), q=list(model.q_names),
                      v=list(model.v_names), u=list(model.u_names),
                      outputs=list(model.output_names), p_range=(min(ps), max(ps)),
-                     rank_CB_range=(min(ranks), max(ranks)), samples=len(ps), notes=notes)
+                     rank_CB_range=(min(ranks), max(ranks)), samples=len(ps), notes=notes,
+                     internal=internal)
+
+
+def internal_modes(problem, q, v, u, h: float = INTERNAL_H) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenvalues (1/s) and q-parts of the eigenvectors of the internal dynamics at a state.
+
+    The backward-Euler step of the DAE (symbolic.py) maps the history (q_n, v_n) to
+    (q_n+1, v_n+1); its Jacobian G = -J^-1 d(res)/d(q_n, v_n) (r_q = q_n/h, r_v = v_n/h)
+    has the eigenvalues 1/(1 - lambda h) for each mode lambda that the outputs leave free
+    and ~0 for everything the outputs fix (an index-3 step forgets those at once). Evaluated
+    at w = M^-1 Q and mu = 0 (their continuous-time values)."""
+    sym = problem.sym
+    L, n = sym.layout, sym.layout.n
+    z = np.zeros(L.nz)
+    z[L.q], z[L.v], z[L.u] = q, v, u
+    z[L.w] = problem.accel(q, v, u)
+    ctx = np.zeros(L.nctx)
+    ctx[0], ctx[-1] = 1.0 / h, 1.0 / h ** 2
+    J = np.asarray(sym.f_step(z, ctx, problem.p)[1].full())
+    dR = np.zeros((L.nz, 2 * n))
+    dR[:n, :n] = np.eye(n) / h
+    dR[n:2 * n, n:] = -problem.M(q) / h
+    try:
+        G = -np.linalg.solve(J, dR)[:2 * n]
+        mu, vec = np.linalg.eig(G)
+    except np.linalg.LinAlgError:       # singular step Jacobian (C degenerate): no answer
+        return np.zeros(0), np.zeros((n, 0))
+    with np.errstate(divide='ignore', invalid='ignore'):
+        lam = (1.0 - 1.0 / mu) / h
+    keep = np.isfinite(lam) & (np.abs(lam) * h < PERSISTENT)
+    return lam[keep], vec[:n, keep]
+
+
+def free_coordinates(problem, q) -> list[int]:
+    """The k coordinates the outputs do not fix: the complement of the best-conditioned
+    square block W of Phi_q (the coordinate partition of the D projection)."""
+    from itertools import combinations
+    n, m = problem.model.n, problem.model.m
+    Phi_q = problem.C(q) @ np.linalg.inv(problem.A(q))
+    best = min(combinations(range(n), m), key=lambda cols: np.linalg.cond(Phi_q[:, cols]))
+    return [i for i in range(n) if i not in best]
+
+
+def internal_dynamics(problem, q, v, u, samples: int = INTERNAL_SAMPLES) -> dict[str, Any] | None:
+    """The internal dynamics along a trajectory (None where the outputs fix everything):
+    its dimension, the eigenvalues' real parts, the coordinates the outputs leave free
+    and their ranges, and whether it stays bounded (all real parts < 0 along the way;
+    frozen-time eigenvalues, so a guide rather than a proof)."""
+    model = problem.model
+    idx = np.unique(np.linspace(0, len(q) - 1, min(samples, len(q))).astype(int))
+    dims, reals, shares = [], [], np.zeros(model.n)
+    for i in idx:
+        lam, vec = internal_modes(problem, q[i], v[i], u[i])
+        dims.append(len(lam))
+        if len(lam):
+            reals.extend(np.real(lam))
+            shares += np.max(np.abs(vec) / np.max(np.abs(vec), axis=0), axis=1)
+    if max(dims) == 0:
+        return None
+    free = free_coordinates(problem, q[idx[0]])
+    ranges = {model.q_names[i]: [float(np.min(q[:, i])), float(np.max(q[:, i]))] for i in free}
+    lo, hi = float(min(reals)), float(max(reals))
+    stable = hi < -NEUTRAL
+    moving = [model.q_names[i] for i in np.flatnonzero(shares >= 0.1 * shares.max())]
+    span = ', '.join(f'{k} in [{a:.4g}, {b:.4g}]' for k, (a, b) in ranges.items())
+    verdict = ('stays bounded: every mode decays' if stable else
+               f'unbounded: a mode grows e-fold every {1.0 / hi:.3g} s' if hi > NEUTRAL else
+               'neutral: a mode neither decays nor grows (a drift is not corrected)')
+    note = (f'internal dynamics of dimension {max(dims)} (moving {", ".join(moving)}), not '
+            f'fixed by the outputs; eigenvalues\' real parts in [{lo:.4g}, {hi:.4g}] 1/s along '
+            f'the trajectory: {verdict}; free coordinates along the solved part: {span}')
+    return {'dimension': int(max(dims)), 'moving': moving,
+            'free_coordinates': list(ranges), 'ranges': ranges,
+            'real_part_range': [lo, hi], 'bounded': bool(stable), 'note': note}
 
 
 def rank_condition_message(structure: Structure) -> str | None:
@@ -98,3 +181,11 @@ def rank_condition_message(structure: Structure) -> str | None:
             'fails, the outputs and inputs do not span the configuration space, so the '
             'outputs do not determine the motion through an index-3 DAE; choose other outputs '
             '(or inputs)')
+
+
+def check_rank_condition(problem, y0) -> str | None:
+    """Condition (3.3) at the static equilibrium for the outputs y0, before any solve."""
+    from .solver import steady_state
+    q, v, u = steady_state(problem, np.asarray(y0, float), np.zeros(problem.model.m))
+    structure = analyze_states(problem, q[None], v[None], u[None])
+    return rank_condition_message(structure)

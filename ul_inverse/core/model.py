@@ -79,7 +79,10 @@ class Model:
     """A system: names, parameters and the function that writes its equations.
 
     ``nominal(p, y0)`` returns a guess of q (n,) for outputs y0 (used
-    only as the starting point of the consistent-start solve); ``derive(p)`` fills in
+    only as the starting point of the consistent-start solve; a nominal that takes a third
+    argument, ``nominal(p, y0, yd)``, also gets the outputs' velocity: the heading of a
+    start in motion); a parameter whose default is a bool is a switch (true/false or 1/0,
+    1.0/0.0 in the parameter vector); ``derive(p)`` fills in
     parameters whose default depends on others (returns the completed dict).
     ``gains`` are the plant's default PD gains per input: (coordinate index, kp, kd).
     """
@@ -94,6 +97,7 @@ class Model:
     derive: Callable[[dict[str, Any]], dict[str, Any]] | None = None
     structural: Mapping[str, Any] = field(default_factory=dict)
     description: str = ''
+    rest_outputs: tuple[float, ...] | None = None   # outputs of a typical rest (analyze, nodes)
 
     @property
     def n(self) -> int:
@@ -155,6 +159,11 @@ def _check_value(param: Parameter, value: Any, where: str) -> Any:
         return tuple(_finite(param.name, x, where) for x in value)
     if value is None and param.default is None:
         return None
+    if isinstance(param.default, bool):     # a switch: true/false or 1/0, stored as 1.0/0.0
+        if isinstance(value, (bool, int, float)) and value in (0, 1):
+            return float(value)
+        raise ModelError(f'{where}: parameter {param.name!r} must be true or false (or 1 '
+                         f'or 0), got {value!r}')
     return _finite(param.name, value, where)
 
 

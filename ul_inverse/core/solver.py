@@ -11,18 +11,20 @@ A solver is a stepper plus a driver (as in scipy.integrate):
   5.3) and 'bdf2'..'bdf4' (same DAE, higher order; index-3 BDF, Brenan-Campbell-Petzold).
 * ``solve`` is the driver: consistent start, the whole trajectory, a ``Result``.
 
-Consistent start (METHOD.md): at rest (all derivatives of gamma vanish at t0), the history
-is the static equilibrium Q(q, 0, u) = 0, Phi(q) = gamma(t0). Otherwise the history is made
-by a run-in: starting from the quasi-steady state of the constant-velocity motion
-gamma0 + gamma0' (t - t0), the same method is run over [t0 - T, t0] on a bridge that meets
-the derivatives 0..8 of gamma at t0. The state at t0 is then the discrete solution itself
-(no (v1 - v0)/h = q''/2 jump at the first step). The exact state depends on gamma and its
-first four derivatives at t0 only, so a motion that leaves rest (a rest-to-rest move) still
-starts from the static equilibrium; and the history before t0 is smooth enough for BDF-k to
-keep its order from the first step (u needs gamma in C^(k+4) across t0).
+Consistent start (METHOD.md): at rest (all derivatives 1..8 of gamma vanish at t0), the
+history is the static equilibrium Q(q, 0, u) = 0, Phi(q) = gamma(t0). Otherwise the history
+is made by a run-in: the same method runs over [t0 - T, t0] (T = 0.1 s, at least 30 steps)
+along the Taylor polynomial of gamma at t0 (degree 8), starting from the quasi-steady state
+there; the index-3 structure wipes out that start's inconsistency within a few steps. The
+state at t0 is then the discrete solution itself (no (v1 - v0)/h = q''/2 jump at the first
+step), and the history before t0 is the smooth continuation of the motion, so BDF-k keeps
+its order from the first step (u needs gamma in C^(k+4) across t0). A move that leaves rest
+at t0 (derivatives 1..4 zero, higher ones not: a rest-to-rest move) has a run-in of 10 steps
+only, from the equilibrium: internal dynamics, where a system has them, then start at rest.
 """
 from __future__ import annotations
 
+import inspect
 import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping
@@ -34,7 +36,7 @@ from .kernel import (PREDICTOR_DEPTH, STATUS_MARGIN, STATUS_OK, STATUS_TEXT, Ker
                      WindowOut)
 from .model import Model
 from .symbolic import Symbolic, numeric, symbolic
-from .trajectory import JOIN_ORDER, MAX_ORDER, Join, Trajectory, derivatives_at
+from .trajectory import JOIN_ORDER, MAX_ORDER, Taylor, Trajectory, derivatives_at
 
 METHODS = {'euler': 1, 'bdf2': 2, 'bdf3': 3, 'bdf4': 4}
 DEFAULT_METHOD = 'euler'
@@ -42,8 +44,10 @@ RTOL = 1e-10            # Newton: scaled step |dz_i| <= ATOL + RTOL |z_i| ends t
 ATOL = 1e-10
 MAX_ITER = 12
 REST_TOL = 1e-12        # |gamma^(k)(t0)| below this (k = 1..8): a start at rest
-RUN_IN = 1.0            # s, length of the run-in for a start in motion
-RUN_IN_MIN_STEPS = 40
+RUN_IN = 0.1            # s, length of the run-in for a start that is not at rest
+RUN_IN_MIN_STEPS = 30   # the run-in has at least this many steps
+RUN_IN_REST_STEPS = 10  # run-in steps for a motion that leaves rest at t0
+STEADY_INPUT_WEIGHT = 1e-9   # steady_state: weight of u in the regularization (q, v: 1)
 
 
 class SolveError(ValueError):
@@ -154,13 +158,28 @@ class Problem:
     def accel(self, q, v, u):
         return np.linalg.solve(self.M(q), self.Q(q, v, u))
 
-    def nominal(self, y0: np.ndarray) -> np.ndarray:
+    def nominal(self, y0: np.ndarray, yd: np.ndarray | None = None) -> np.ndarray:
+        """The model's guess of q for outputs y0; models whose guess depends on the
+        direction of motion (ship, aircraft: heading along the path) take yd as well."""
         if self.model.nominal is None:
             return np.zeros(self.model.n)
+        if yd is not None and _takes_three(self.model.nominal):
+            return np.asarray(self.model.nominal(self.params, y0, yd), dtype=float)
         try:
             return np.asarray(self.model.nominal(self.params, y0), dtype=float)
         except TypeError:
             return np.asarray(self.model.nominal(self.params), dtype=float)
+
+
+def _takes_three(f) -> bool:
+    """Whether ``f`` accepts three positional arguments (p, y0, yd)."""
+    try:
+        params = list(inspect.signature(f).parameters.values())
+    except (TypeError, ValueError):
+        return False
+    if any(p.kind is p.VAR_POSITIONAL for p in params):
+        return True
+    return sum(p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD) for p in params) >= 3
 
 
 @dataclass
@@ -234,9 +253,9 @@ class InverseStepper:
 
 # --- consistent start -------------------------------------------------------------------
 
-def is_at_rest(traj: Trajectory, t0: float) -> bool:
-    """All derivatives 1..8 vanish at t0: the motion starts from rest, smoothly."""
-    d = derivatives_at(traj, t0, MAX_ORDER)
+def is_at_rest(traj: Trajectory, t0: float, upto: int = MAX_ORDER) -> bool:
+    """Derivatives 1..upto vanish at t0 (upto = 4: state and input are the equilibrium)."""
+    d = derivatives_at(traj, t0, upto)
     scale = 1.0 + np.max(np.abs(d[0]))
     return bool(np.all(np.abs(d[1:]) <= REST_TOL * scale))
 
@@ -249,13 +268,18 @@ def steady_state(problem: Problem, y: np.ndarray, yd: np.ndarray, *,
     quasi-steady state that starts the run-in (the run-in removes what is left)."""
     model, sym = problem.model, problem.sym
     n, m = model.n, model.m
-    q0 = problem.nominal(y) if guess_q is None else guess_q
+    q0 = problem.nominal(y, yd) if guess_q is None else guess_q
     C0 = problem.C(q0)
     v0 = np.linalg.lstsq(C0, yd, rcond=None)[0] if np.any(yd) else np.zeros(n)
     x0 = np.concatenate([q0, v0, np.zeros(m)])
     reg = 1e-6
+    # u is not pulled towards 0: Q = 0 fixes it once q, v are chosen, and a pull on u
+    # would trade the inputs against the free motions (ship: drift and yaw rate for less
+    # thrust; aircraft: pitch rate for less thrust), starting the run-in far from trim
+    weight = np.concatenate([np.ones(2 * n), np.full(m, STEADY_INPUT_WEIGHT)])
     fixed_v = not np.any(yd)
     p = problem.p
+    turning = None if sym.identity_A else _steady_rates(sym)
 
     def unpack(x):
         return x[:n], (np.zeros(n) if fixed_v else x[n:2 * n]), x[2 * n:]
@@ -265,7 +289,9 @@ def steady_state(problem: Problem, y: np.ndarray, yd: np.ndarray, *,
         r = [problem.Phi(q) - y, problem.Q(q, v, u)]
         if not fixed_v:
             r.append(problem.C(q) @ v - yd)
-        r.append(reg * (x - x0))
+            if turning is not None:
+                r.append(numeric(turning, q, v, p).ravel())
+        r.append(reg * weight * (x - x0))
         return np.concatenate(r)
 
     sol = least_squares(resid, x0, method='lm', xtol=1e-15, ftol=1e-15, gtol=1e-15,
@@ -274,6 +300,72 @@ def steady_state(problem: Problem, y: np.ndarray, yd: np.ndarray, *,
     if fixed_v:
         q, u = _polish_equilibrium(problem, y, q, u)
     return q, v, u
+
+
+def _steady_rates(sym: Symbolic):
+    """(q, v, p) -> q'' = d(A v)/dq A v at v' = 0. For q' = A(q) v with A != I (ship,
+    aircraft) Q = 0 alone leaves steady turns with the outputs momentarily straight (a
+    family); the steady motion is the one with q' constant: rates of the free angles 0."""
+    import casadi as ca
+    s = sym.s
+    qdot = ca.mtimes(sym.A, s.v)
+    return ca.Function('qdd', [s.q, s.v, sym.pvec], [ca.mtimes(ca.jacobian(qdot, s.q), qdot)])
+
+
+def consistent_point(problem: Problem, d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(q, v, u) consistent with gamma and its derivatives d[0..3] at one time.
+
+    Least squares on the derivative array of the DAE up to the third derivative of the
+    servo-constraints: Phi = gamma, C v = gamma', C a + Cdot v = gamma'' with M a = Q, and
+    their time derivative (unknowns q, v, u, a, u', a'), started from ``steady_state``.
+    For a flat system this fixes q and v; the run-in that follows settles the rest."""
+    sym = problem.sym
+    n, m = problem.model.n, problem.model.m
+    f = _derivative_array(sym)
+    q, v, u = steady_state(problem, d[0], d[1])
+    x0 = np.concatenate([q, v, u, np.zeros(n), np.zeros(m), np.zeros(n)])
+    gam = np.concatenate([d[0], d[1], d[2], d[3]])
+    weight = np.concatenate([np.ones(2 * n), np.full(m, STEADY_INPUT_WEIGHT), np.ones(n),
+                             np.full(m, STEADY_INPUT_WEIGHT), np.ones(n)])
+    reg = 1e-6
+
+    def resid(x):
+        return np.concatenate([f(x, gam, problem.p)[0].full().ravel(), reg * weight * (x - x0)])
+
+    def jac(x):
+        J = f(x, gam, problem.p)[1].full()
+        return np.vstack([J, np.diag(reg * weight)])
+
+    sol = least_squares(resid, x0, jac=jac, method='lm', xtol=1e-15, ftol=1e-15, gtol=1e-15,
+                        max_nfev=200)
+    x = sol.x if np.all(np.isfinite(sol.x)) else x0
+    return x[:n], x[n:2 * n], x[2 * n:2 * n + m]
+
+
+_DERIV_ARRAYS: dict[int, Any] = {}
+
+
+def _derivative_array(sym: Symbolic):
+    key = id(sym)
+    if key in _DERIV_ARRAYS:
+        return _DERIV_ARRAYS[key][1]
+    import casadi as ca
+    s, n, m = sym.s, sym.model.n, sym.model.m
+    u1, a1 = ca.SX.sym('u1', m), ca.SX.sym('a1', n)
+    gam = ca.SX.sym('gam', 4 * m)
+    qdot = ca.mtimes(sym.A, s.v)
+
+    def ddt(expr):
+        return (ca.mtimes(ca.jacobian(expr, s.q), qdot) + ca.mtimes(ca.jacobian(expr, s.v), s.a)
+                + ca.mtimes(ca.jacobian(expr, s.u), u1) + ca.mtimes(ca.jacobian(expr, s.a), a1))
+    acc = ca.mtimes(sym.C, s.a) + sym.Cdv
+    dyn = ca.mtimes(sym.M, s.a) - sym.Q
+    res = ca.vertcat(sym.Phi - gam[0:m], ca.mtimes(sym.C, s.v) - gam[m:2 * m],
+                     acc - gam[2 * m:3 * m], ddt(acc) - gam[3 * m:4 * m], dyn, ddt(dyn))
+    x = ca.vertcat(s.q, s.v, s.u, s.a, u1, a1)
+    f = ca.Function('derivative_array', [x, gam, sym.pvec], [res, ca.densify(ca.jacobian(res, x))])
+    _DERIV_ARRAYS[key] = (sym, f)
+    return f
 
 
 def _polish_equilibrium(problem: Problem, y, q, u, iters: int = 20):
@@ -337,15 +429,24 @@ def consistent_start(problem: Problem, traj: Trajectory, options: Options,
         q, _, u = steady_state(problem, d[0], np.zeros_like(d[0]))
         state = rest_state(problem, options, t0, q, u)
         return Start(state=state, z0=state.zp[0].copy(), at_rest=True)
-    T = max(options.run_in, RUN_IN_MIN_STEPS * options.dt)
-    steps = int(math.ceil(T / options.dt - 1e-9))
+    leaves_rest = is_at_rest(traj, t0, 4)
+    if leaves_rest:
+        # leaves rest at t0: start from the equilibrium a few steps before, so that internal
+        # dynamics (if any) see rest, and BDF sees the smooth continuation of the motion
+        steps = RUN_IN_REST_STEPS
+    else:
+        T = max(options.run_in, RUN_IN_MIN_STEPS * options.dt)
+        steps = int(math.ceil(T / options.dt - 1e-9))
     ts = t0 - steps * options.dt
-    line = np.zeros_like(d)
-    line[0], line[1] = d[0] + d[1] * (ts - t0), d[1]
-    bridge = Join(ts, line, t0, d)
-    q, v, u = steady_state(problem, line[0], line[1])
-    stepper = InverseStepper(problem, options, steady_history(problem, options, ts, q, v, u))
-    _, z, out = stepper.advance(bridge, steps, check_margins=False)
+    continuation = Taylor(t0, d, t_start=ts)
+    ds = derivatives_at(continuation, ts, 3)
+    if leaves_rest:
+        q, _, u = steady_state(problem, ds[0], np.zeros_like(ds[0]))
+        history = rest_state(problem, options, ts, q, u)
+    else:
+        history = steady_history(problem, options, ts, *consistent_point(problem, ds))
+    stepper = InverseStepper(problem, options, history)
+    _, z, out = stepper.advance(continuation, steps, check_margins=False)
     if out.status != STATUS_OK:
         raise StartError(f'no consistent start at t={t0:.6g} s: the run-in '
                          f'{stepper.message.split(":", 1)[-1].strip()}')

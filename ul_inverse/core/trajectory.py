@@ -161,6 +161,25 @@ class RestToRest(Join):
         super().__init__(t0, da, t0 + duration, db)
 
 
+class Taylor:
+    """The Taylor polynomial of a trajectory at t0: d = (K + 1, m) derivatives 0..K there.
+    Used for the run-in before a start in motion: it continues the motion smoothly
+    backwards, with bounded derivatives, and meets the trajectory at t0 to order K."""
+
+    def __init__(self, t0: float, d: np.ndarray, t_start: float | None = None):
+        self.d = np.asarray(d, dtype=float)
+        self.K, self.m = self.d.shape[0] - 1, self.d.shape[1]
+        self.t_end = float(t0)
+        self.t0 = float(t0 if t_start is None else t_start)
+
+    def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
+        x = (np.atleast_1d(np.asarray(t, dtype=float)) - self.t_end)[:, None]
+        acc = np.zeros((x.shape[0], self.m))
+        for j in range(self.K, order - 1, -1):     # Horner in x = t - t0
+            acc = acc * x + self.d[j] / math.factorial(j - order)
+        return acc
+
+
 @dataclass
 class Piecewise:
     """Trajectories in sequence: pieces[i] is used on [starts[i], starts[i+1])."""

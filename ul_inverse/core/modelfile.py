@@ -1,0 +1,310 @@
+"""Models defined in a YAML file: energies, forces and outputs as expressions.
+
+The format (README, "Your own system")::
+
+    coordinates: [cart, rope, swing]            # q; velocities are <name>_dot
+    inputs: [push, winch]                        # u
+    parameters: {mc: 130.0, mp: 70.0, g: 9.81}   # name: default, or name: {value: .., unit: ..}
+    kinetic_energy: "mc*cart_dot**2/2 + ..."
+    potential_energy: "-mp*g*rope*cos(swing)"
+    dissipation: "..."                           # optional Rayleigh function of the velocities
+    generalized_forces: {cart: "push", rope: "-winch/rd", swing: "0"}
+    outputs: {px: "cart + rope*sin(swing)", pz: "-rope*cos(swing)"}
+    # optional: name, description, start: {output: value} (a rest position of the outputs),
+    #           nominal: {coordinate: expression of outputs/parameters} (a first guess of q),
+    #           margins: [{name: .., expr: "..", meaning: ".."}]  (expr >= 0 required)
+
+From it M = d2T/dq'2 and Q = dT/dq - (d2T/dq'dq) q' - dV/dq - dR/dq' + forces (Lagrange's
+equations, ``model.lagrange``); everything else (C, xi, exact Jacobians, the compiled
+kernel) comes from the same pipeline as the built-in models.
+
+A model file is data. Expressions are parsed with Python's ``ast`` into a tree that is
+walked, never evaluated: numbers, the declared names, + - * / ** and unary minus, and the
+functions of FUNCTIONS. Anything else is refused with the line and the offending token.
+"""
+from __future__ import annotations
+
+import ast
+import math
+import os
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import casadi as ca
+import numpy as np
+import yaml
+
+from .files import InputError
+from .model import Equations, Margin, Model, ModelError, Parameter, Symbols, lagrange
+
+FUNCTIONS: dict[str, Callable[..., Any]] = {
+    'sin': ca.sin, 'cos': ca.cos, 'tan': ca.tan, 'asin': ca.asin, 'acos': ca.acos,
+    'atan': ca.atan, 'atan2': ca.atan2, 'sinh': ca.sinh, 'cosh': ca.cosh, 'tanh': ca.tanh,
+    'exp': ca.exp, 'log': ca.log, 'sqrt': ca.sqrt, 'abs': ca.fabs, 'sign': ca.sign,
+    'min': ca.fmin, 'max': ca.fmax,
+}
+ARITY = {'atan2': 2, 'min': 2, 'max': 2}
+CONSTANTS = {'pi': math.pi, 'e': math.e}
+BINARY = {ast.Add: lambda a, b: a + b, ast.Sub: lambda a, b: a - b,
+          ast.Mult: lambda a, b: a * b, ast.Div: lambda a, b: a / b,
+          ast.Pow: lambda a, b: a ** b}
+KEYS = {'name', 'description', 'coordinates', 'inputs', 'parameters', 'kinetic_energy',
+        'potential_energy', 'dissipation', 'generalized_forces', 'outputs', 'nominal',
+        'margins', 'start'}
+IDENT_OK = str.isidentifier
+
+
+@dataclass(frozen=True)
+class Text:
+    """A scalar from the file with the line it stands on (1-based)."""
+    value: Any
+    line: int
+
+
+def _plain(node: yaml.Node, path: str) -> Any:
+    """YAML node -> Python data with Text for every scalar (keeps line numbers)."""
+    if isinstance(node, yaml.MappingNode):
+        out = {}
+        for k, v in node.value:
+            key = _plain(k, path)
+            out[key.value if isinstance(key, Text) else key] = _plain(v, path)
+        return out
+    if isinstance(node, yaml.SequenceNode):
+        return [_plain(v, path) for v in node.value]
+    value = yaml.safe_load(yaml.serialize(node)) if node.tag != 'tag:yaml.org,2002:str' else node.value
+    return Text(value, node.start_mark.line + 1)
+
+
+def _fail(path: str, line: int, message: str) -> ModelError:
+    return ModelError(f'{path}: line {line}: {message}')
+
+
+class ExpressionParser:
+    """Turns one expression string into a CasADi expression over the allowed names."""
+
+    def __init__(self, path: str, names: dict[str, Any]):
+        self.path, self.names = path, names
+
+    def parse(self, text: Text, what: str) -> Any:
+        src = text.value
+        if isinstance(src, bool) or src is None:
+            raise _fail(self.path, text.line, f'{what}: expected an expression, got {src!r}')
+        if isinstance(src, (int, float)):
+            return ca.SX(float(src))
+        if not isinstance(src, str):
+            raise _fail(self.path, text.line, f'{what}: expected an expression string')
+        if '^' in src:
+            raise _fail(self.path, text.line, f"{what}: '^' is not a power here, write '**'")
+        try:
+            tree = ast.parse(src.strip(), mode='eval')
+        except SyntaxError as exc:
+            token = (exc.text or src)[max((exc.offset or 1) - 1, 0):][:12].strip() or src[:12]
+            raise _fail(self.path, text.line, f'{what}: not an expression (at {token!r})') from None
+        return self._walk(tree.body, text.line, what)
+
+    def _walk(self, node: ast.AST, line: int, what: str) -> Any:
+        if isinstance(node, ast.Constant):
+            if isinstance(node.value, bool) or not isinstance(node.value, (int, float)):
+                raise _fail(self.path, line, f'{what}: only numbers may stand as constants, '
+                            f'not {node.value!r}')
+            return ca.SX(float(node.value))
+        if isinstance(node, ast.Name):
+            if node.id in self.names:
+                return self.names[node.id]
+            if node.id in CONSTANTS:
+                return ca.SX(CONSTANTS[node.id])
+            raise _fail(self.path, line, f'{what}: undefined name {node.id!r}')
+        if isinstance(node, ast.BinOp) and type(node.op) in BINARY:
+            return BINARY[type(node.op)](self._walk(node.left, line, what),
+                                         self._walk(node.right, line, what))
+        if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
+            inner = self._walk(node.operand, line, what)
+            return -inner if isinstance(node.op, ast.USub) else inner
+        if isinstance(node, ast.Call):
+            func = node.func
+            if not isinstance(func, ast.Name) or func.id not in FUNCTIONS:
+                raise _fail(self.path, line, f'{what}: function {_token(func)!r} is not allowed '
+                            f'(allowed: {", ".join(sorted(FUNCTIONS))})')
+            if node.keywords or any(isinstance(a, ast.Starred) for a in node.args):
+                raise _fail(self.path, line, f'{what}: {func.id}() takes plain arguments only')
+            want = ARITY.get(func.id, 1)
+            if len(node.args) != want:
+                raise _fail(self.path, line, f'{what}: {func.id}() takes {want} argument(s), '
+                            f'got {len(node.args)}')
+            return FUNCTIONS[func.id](*(self._walk(a, line, what) for a in node.args))
+        raise _fail(self.path, line, f'{what}: {_token(node)!r} is not allowed in an expression '
+                    '(numbers, declared names, + - * / **, and the listed functions only)')
+
+
+def _token(node: ast.AST) -> str:
+    try:
+        return ast.unparse(node)[:40]
+    except Exception:   # pragma: no cover - unparse handles every node the parser makes
+        return type(node).__name__
+
+
+def _names_list(doc: dict, key: str, path: str, line: int) -> list[str]:
+    items = doc.get(key)
+    if not isinstance(items, list) or not items:
+        raise _fail(path, line, f'{key!r} must be a non-empty list of names')
+    names = []
+    for it in items:
+        name = it.value if isinstance(it, Text) else it
+        if not isinstance(name, str) or not IDENT_OK(name) or name in FUNCTIONS or name in CONSTANTS:
+            raise _fail(path, getattr(it, 'line', line), f'{key}: {name!r} is not a usable name')
+        names.append(name)
+    if len(set(names)) != len(names):
+        raise _fail(path, line, f'{key}: a name appears twice')
+    return names
+
+
+def _parameters(doc: dict, path: str) -> list[Parameter]:
+    raw = doc.get('parameters', {}) or {}
+    if not isinstance(raw, dict):
+        raise _fail(path, getattr(raw, 'line', 1), "'parameters' must be a mapping name: value")
+    params = []
+    for name, spec in raw.items():
+        line = spec.line if isinstance(spec, Text) else 1
+        if isinstance(spec, dict):
+            value = spec.get('value')
+            unit = spec.get('unit', Text('', line))
+            line = value.line if isinstance(value, Text) else line
+            value, unit = getattr(value, 'value', value), getattr(unit, 'value', unit)
+        else:
+            value, unit = spec.value, ''
+        if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                or not math.isfinite(float(value)):
+            raise _fail(path, line, f'parameter {name!r}: the default must be a finite number, '
+                        f'got {value!r}')
+        if not isinstance(name, str) or not IDENT_OK(name):
+            raise _fail(path, line, f'parameter name {name!r} is not usable')
+        params.append(Parameter(name, float(value), str(unit or '')))
+    return params
+
+
+def load_model_file(path: str) -> Model:
+    """The Model described by the YAML file at ``path`` (ModelError on any problem)."""
+    try:
+        with open(path, 'rb') as f:
+            raw = f.read()
+    except OSError as exc:
+        raise InputError(f'{path}: cannot read model file ({exc.strerror or exc})') from exc
+    if b'\x00' in raw:
+        raise ModelError(f'{path}: not a YAML model file (binary data)')
+    try:
+        text = raw.decode('utf-8')
+        node = yaml.compose(text, Loader=yaml.SafeLoader)
+    except (UnicodeDecodeError, yaml.YAMLError) as exc:
+        mark = getattr(exc, 'problem_mark', None)
+        where = f'line {mark.line + 1}: ' if mark else ''
+        raise ModelError(f'{path}: {where}not valid YAML') from None
+    if not isinstance(node, yaml.MappingNode):
+        raise ModelError(f'{path}: a model file is a YAML mapping (coordinates, inputs, ...)')
+    doc = _plain(node, path)
+    lines = {k.value: k.start_mark.line + 1 for k, _ in node.value}
+    for key in doc:
+        if key not in KEYS:
+            raise _fail(path, lines.get(key, 1), f'unknown key {key!r} (known: {", ".join(sorted(KEYS))})')
+    for key in ('coordinates', 'inputs', 'kinetic_energy', 'potential_energy',
+                'generalized_forces', 'outputs'):
+        if key not in doc:
+            raise ModelError(f'{path}: missing key {key!r}')
+    coords = _names_list(doc, 'coordinates', path, lines['coordinates'])
+    inputs = _names_list(doc, 'inputs', path, lines['inputs'])
+    params = _parameters(doc, path)
+    for k in ('generalized_forces', 'outputs'):
+        if not isinstance(doc[k], dict):
+            raise _fail(path, lines[k], f'{k!r} must be a mapping')
+    outputs = list(doc['outputs'])
+    forces = doc['generalized_forces']
+    if len(outputs) != len(inputs):
+        raise _fail(path, lines['outputs'], f'{len(outputs)} outputs for {len(inputs)} inputs: '
+                    'the servo-constraint method needs as many outputs as inputs')
+    if len(inputs) >= len(coords):
+        raise _fail(path, lines['inputs'], f'{len(inputs)} inputs for {len(coords)} coordinates: '
+                    'not an underactuated system (m < n needed)')
+    for name in forces:
+        if name not in coords:
+            raise _fail(path, forces[name].line, f'generalized_forces: {name!r} is not a coordinate')
+    all_names = coords + [c + '_dot' for c in coords] + inputs + [p.name for p in params] + outputs
+    if len(set(all_names)) != len(all_names):
+        dup = next(n for n in all_names if all_names.count(n) > 1)
+        raise ModelError(f'{path}: the name {dup!r} is declared twice')
+    name = str(getattr(doc.get('name'), 'value', None) or os.path.splitext(os.path.basename(path))[0])
+    spec = dict(path=path, doc=doc, coords=coords, inputs=inputs, outputs=outputs)
+
+    def equations(s: Symbols) -> Equations:
+        table = {c: s.q[i] for i, c in enumerate(coords)}
+        table.update({c + '_dot': s.v[i] for i, c in enumerate(coords)})
+        table.update({u: s.u[j] for j, u in enumerate(inputs)})
+        table.update({p: s.p[p] for p in s.p})
+        parser = ExpressionParser(path, table)
+        T = parser.parse(doc['kinetic_energy'], 'kinetic_energy')
+        V = parser.parse(doc['potential_energy'], 'potential_energy')
+        R = parser.parse(doc['dissipation'], 'dissipation') if 'dissipation' in doc else 0
+        F = ca.vertcat(*[parser.parse(forces[c], f'generalized_forces.{c}') if c in forces
+                         else ca.SX(0) for c in coords])
+        for c in coords:
+            if c in forces and ca.depends_on(F[coords.index(c)], s.v):
+                pass   # velocity-dependent forces are allowed (explicit damping)
+        Phi = []
+        for o in outputs:
+            expr = parser.parse(doc['outputs'][o], f'outputs.{o}')
+            if not ca.depends_on(expr, s.q):
+                raise _fail(path, doc['outputs'][o].line, f'output {o!r} depends on no coordinate')
+            if ca.depends_on(expr, ca.vertcat(s.v, s.u)):
+                raise _fail(path, doc['outputs'][o].line,
+                            f'output {o!r} may depend on the coordinates only')
+            Phi.append(expr)
+        if not ca.depends_on(ca.vertcat(F), s.u):
+            raise _fail(path, lines['generalized_forces'], 'no input appears in the generalized forces')
+        M, Q = lagrange(s.q, s.v, T, V, F, R)
+        margins = tuple(
+            Margin(str(getattr(mg.get('name'), 'value', f'margin{i}')),
+                   ExpressionParser(path, {**table, **{f'{c}_ddot': s.a[k] for k, c in enumerate(coords)}})
+                   .parse(mg['expr'], f'margins[{i}].expr'),
+                   str(getattr(mg.get('meaning'), 'value', 'feasibility margin violated')))
+            for i, mg in enumerate(doc.get('margins') or []))
+        return Equations(M=M, Q=Q, Phi=ca.vertcat(*Phi), margins=margins)
+
+    def nominal(p, y0=None):
+        spec_nom = doc.get('nominal') or {}
+        q = np.zeros(len(coords))
+        if not spec_nom:
+            return q
+        syms = {o: ca.SX.sym(o) for o in outputs}
+        syms.update({k: ca.SX(v) for k, v in p.items()})
+        parser = ExpressionParser(path, syms)
+        for c, text in spec_nom.items():
+            if c not in coords:
+                raise _fail(path, text.line, f'nominal: {c!r} is not a coordinate')
+            expr = parser.parse(text, f'nominal.{c}')
+            f = ca.Function('nom', [ca.vertcat(*syms_list(syms, outputs))], [expr])
+            q[coords.index(c)] = float(f(np.zeros(len(outputs)) if y0 is None else y0))
+        return q
+
+    start = doc.get('start')
+    rest = None
+    if start is not None:
+        if not isinstance(start, dict) or set(start) != set(outputs):
+            raise _fail(path, lines['start'], f"'start' must give a number for each output ({', '.join(outputs)})")
+        rest = []
+        for o in outputs:
+            val = start[o].value
+            if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val):
+                raise _fail(path, start[o].line, f'start.{o}: expected a finite number, got {val!r}')
+            rest.append(float(val))
+        rest = tuple(rest)
+    model = Model(name=name, q_names=tuple(coords), v_names=tuple(coords), u_names=tuple(inputs),
+                  output_names=tuple(outputs), parameters=tuple(params), equations=equations,
+                  nominal=nominal, description=str(getattr(doc.get('description'), 'value', '')),
+                  rest_outputs=rest)
+    # parse everything now, so that a broken file fails at load with its line
+    s, _ = model.symbols()
+    equations(s)
+    nominal(model.parameter_values())
+    return model
+
+
+def syms_list(syms: dict, outputs: list[str]) -> list:
+    return [syms[o] for o in outputs]
