@@ -28,7 +28,7 @@ def one_link(params):
 @pytest.mark.parametrize('name', MOTIONS)
 def test_one_link_matches_the_closed_form(name, params):
     motion = MOTIONS[name]
-    result = solve(one_link(params), motion, Options(dt=1e-3))
+    result = solve(one_link(params), motion, Options(dt=1e-3, method='euler'))
     assert result.success, result.message
     q, v, u = flat.elastic_arm_1(derivs(motion, result.t)[..., 0], **params)
     assert np.max(np.abs(result.q - q)) <= 1e-9
@@ -40,7 +40,7 @@ def test_one_link_backward_euler_is_first_order(name):
     motion, dts = MOTIONS[name], [4e-3, 2e-3, 1e-3]
     eu, ev = [], []
     for dt in dts:
-        result = solve(one_link(ONE), motion, Options(dt=dt))
+        result = solve(one_link(ONE), motion, Options(dt=dt, method='euler'))
         q, v, u = flat.elastic_arm_1(derivs(motion, result.t)[..., 0], **ONE)
         eu.append(np.max(np.abs(result.u - u)))
         ev.append(np.max(np.abs(result.v - v)))

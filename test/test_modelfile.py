@@ -44,7 +44,7 @@ def test_the_planar_crane_file_is_the_overhead_crane_in_the_x_z_plane(name):
     motion = PLANAR_MOTIONS[name]
     planar = Problem(model_file('planar_crane.yaml'))
     crane = Problem(get_model('overhead_crane'))
-    options = Options(dt=1e-3)
+    options = Options(dt=1e-3, method='euler')    # euler: the least rounding in u
     a = solve(planar, motion, options)
     b = solve(crane, Planar(motion), options)
     assert a.success and b.success, (a.message, b.message)
@@ -59,8 +59,9 @@ def test_the_overhead_crane_file_reproduces_the_built_in_crane():
                       phi=[0.0, 0.3, 0.5], t_end=3.0)
     # at dt = 2 ms: u carries rounding of eps |q| / h^2 (~1e-9 of the peak at 1 ms), which
     # differently ordered but equal expressions round differently
-    a = solve(Problem(model_file('overhead_crane.yaml')), motion, Options(dt=2e-3))
-    b = solve(Problem(get_model('overhead_crane')), motion, Options(dt=2e-3))
+    options = Options(dt=2e-3, method='euler')
+    a = solve(Problem(model_file('overhead_crane.yaml')), motion, options)
+    b = solve(Problem(get_model('overhead_crane')), motion, options)
     assert a.success and b.success
     assert np.max(np.abs(a.q - b.q)) <= 1e-9
     assert np.max(np.abs(a.u - b.u) / np.max(np.abs(b.u), axis=0)) <= 1e-9
@@ -90,7 +91,8 @@ def test_the_damped_two_mass_file_matches_its_closed_form_and_converges_first_or
     motion = RestToRest([0.0], [1.0], 0.0, 2.0)
     dts, ex, ef = [4e-3, 2e-3, 1e-3], [], []
     for dt in dts:
-        result = solve(Problem(model_file('two_mass_damped.yaml')), motion, Options(dt=dt))
+        result = solve(Problem(model_file('two_mass_damped.yaml')), motion,
+                       Options(dt=dt, method='euler'))
         assert result.success
         x1, F = damped_two_mass_oracle(motion, result.t, **params)
         ex.append(np.max(np.abs(result.q[:, 0] - x1)))

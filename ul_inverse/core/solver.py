@@ -39,7 +39,7 @@ from .symbolic import Symbolic, numeric, symbolic
 from .trajectory import JOIN_ORDER, MAX_ORDER, Taylor, Trajectory, derivatives_at
 
 METHODS = {'euler': 1, 'bdf2': 2, 'bdf3': 3, 'bdf4': 4}
-DEFAULT_METHOD = 'euler'
+DEFAULT_METHOD = 'bdf4'   # same cost per step as 'euler' (benchmarks), error O(h^4)
 RTOL = 1e-10            # Newton: scaled step |dz_i| <= ATOL + RTOL |z_i| ends the iteration
 ATOL = 1e-10
 MAX_ITER = 12
