@@ -19,8 +19,9 @@ rotary crane     Mb = J_b phi'' + m_t s (s phi'' + 2 s' phi') + m (x y'' - y x''
 
 (The payload terms are m (r'' + g e_z) . dr/dq_i for the coordinate q_i of each input:
 dr/ds1 = e_x, dr/ds2 = e_y, dr/dl = -e, dr/dphi = e_z x r, dr/ds = e_r.) This is the flat
-parametrization of Blajer & Kolodziejczyk (2008, section 4: "payload acceleration fixes
-the rope direction"); it needs r up to its 4th derivative. Derivatives are propagated
+parametrization of the cranes (the payload position is a flat output; Blajer &
+Kolodziejczyk 2008, section 4, and METHOD.md: the payload acceleration fixes the rope
+direction); it needs r up to its 4th derivative. Derivatives are propagated
 exactly by second-order Taylor arithmetic (``Jet``), so nothing here is approximated and
 nothing is shared with the DAE code.
 """

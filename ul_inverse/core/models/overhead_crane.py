@@ -32,9 +32,9 @@ PARAMETERS = (
     Parameter('rho', 0.1, 'm', 'drum radius'),
 )
 
-SLACK_ROPE = ("slack rope: the rope tension is not positive (the payload would need "
-              "z'' <= -g along the rope)")
-ROPE_LENGTH = 'rope length not positive: the payload would have to reach the trolley or rise above it'
+SLACK_ROPE = "slack rope: the rope tension is not positive (the payload would need z'' <= -g)"
+ROPE_LENGTH = ('rope length not positive: the payload would have to reach the trolley or '
+               'rise above it')
 
 
 def payload(q: Any) -> Any:
@@ -89,6 +89,6 @@ MODEL = Model(
     name='overhead_crane', q_names=('s1', 's2', 'l', 'theta1', 'theta2'),
     v_names=('s1', 's2', 'l', 'theta1', 'theta2'), u_names=('F1', 'F2', 'Mw'),
     output_names=('x', 'y', 'z'), parameters=PARAMETERS, equations=equations,
-    nominal=nominal,
+    nominal=nominal, rest_outputs=(0.0, 0.0, -4.0),
     description='overhead trolley crane: girder, trolley, drum, point payload on a rope',
 )

@@ -87,6 +87,6 @@ MODEL = Model(
     name='rotary_crane', q_names=('phi', 's', 'l', 'theta1', 'theta2'),
     v_names=('phi', 's', 'l', 'theta1', 'theta2'), u_names=('Mb', 'F', 'Mw'),
     output_names=('x', 'y', 'z'), parameters=PARAMETERS, equations=equations,
-    nominal=nominal,
+    nominal=nominal, rest_outputs=(4.0, 1.0, -4.0),
     description='rotary crane: slewing jib, radial trolley, drum, point payload on a rope',
 )
