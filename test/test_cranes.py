@@ -286,3 +286,17 @@ def test_the_command_line_refuses_an_infeasible_motion_in_one_line(tmp_path, sys
     assert found, lines[0]
     assert float(found.group(1)) == pytest.approx(t_expected, abs=0.02)
     assert not out.exists() and (tmp_path / 'out.partial.csv').exists()
+
+
+@pytest.mark.parametrize('z, reason', [(0.0, 'rope length not positive'),
+                                       (1.0, 'rope length not positive')])
+def test_a_payload_held_at_or_above_the_rails_is_refused_at_the_start(tmp_path, z, reason):
+    path = tmp_path / 'held.csv'
+    path.write_text(f't,x,y,z\n0,0,0,{z}\n1,0,0,{z}\n')
+    proc = subprocess.run([CLI, 'solve', 'overhead_crane', '--trajectory', str(path),
+                           '--out', str(tmp_path / 'out.csv')], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 1
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and 'infeasible at t=0 s' in lines[0] and reason in lines[0]
+    assert not list(tmp_path.glob('out*'))

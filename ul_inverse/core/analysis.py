@@ -66,7 +66,11 @@ def pointwise(problem, q, v, u) -> tuple[int, int]:
     C = problem.C(q)
     Bt = problem.Bt(q, v, u)
     M = problem.M(q)
-    return rank(np.vstack([C, Bt.T])), rank(C @ np.linalg.solve(M, Bt))
+    try:
+        MinvBt = np.linalg.solve(M, Bt)
+    except np.linalg.LinAlgError:        # a degenerate configuration (a rope of length 0)
+        MinvBt = np.linalg.pinv(M) @ Bt
+    return rank(np.vstack([C, Bt.T])), rank(C @ MinvBt)
 
 
 def analyze_states(problem, q: np.ndarray, v: np.ndarray, u: np.ndarray,
@@ -186,6 +190,9 @@ def rank_condition_message(structure: Structure) -> str | None:
 def check_rank_condition(problem, y0) -> str | None:
     """Condition (3.3) at the static equilibrium for the outputs y0, before any solve."""
     from .solver import steady_state
-    q, v, u = steady_state(problem, np.asarray(y0, float), np.zeros(problem.model.m))
-    structure = analyze_states(problem, q[None], v[None], u[None])
+    try:
+        q, v, u = steady_state(problem, np.asarray(y0, float), np.zeros(problem.model.m))
+        structure = analyze_states(problem, q[None], v[None], u[None])
+    except (np.linalg.LinAlgError, ValueError, FloatingPointError):
+        return None     # no equilibrium to judge by: the solver reports what goes wrong
     return rank_condition_message(structure)

@@ -157,7 +157,7 @@ def _window_python(sym: Symbolic, N, k, alpha, h, p, gam, gamdd, qh, vh, zp, npr
             break
         if check_margins:
             gout[step] = fg(z, p).full().ravel()
-            bad = np.flatnonzero(~(gout[step] >= 0.0))
+            bad = np.flatnonzero(~(gout[step] > 0.0))
             if bad.size:
                 status, info[2] = STATUS_MARGIN, int(bad[0])
                 break

@@ -17,7 +17,7 @@
 #define UL_NEWTON 1    /* Newton did not converge in max_iter iterations */
 #define UL_SINGULAR 2  /* the Jacobian is singular (C or the partition degenerate) */
 #define UL_NONFINITE 3 /* NaN or inf in the residual or the Jacobian */
-#define UL_MARGIN 4    /* a feasibility margin became negative */
+#define UL_MARGIN 4    /* a feasibility margin is not positive */
 
 typedef long long int ul_int;
 int ulk_rj(const double** arg, double** res, ul_int* iw, double* w, int mem);
@@ -144,7 +144,7 @@ int ul_window(int N, int n, int m, int nz, int ng, int k, const double* alpha, d
       double* gres[1] = {gout + (size_t)step * ng};
       ulk_g(garg, gres, iw_g, w_g, 0);
       for (int i = 0; i < ng; ++i) {
-        if (!(gout[step * ng + i] >= 0.0)) { status = UL_MARGIN; info[2] = i; break; }
+        if (!(gout[step * ng + i] > 0.0)) { status = UL_MARGIN; info[2] = i; break; }
       }
       if (status != UL_OK) break;
     }

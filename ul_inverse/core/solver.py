@@ -216,6 +216,7 @@ class InverseStepper:
         self.k = METHODS[options.method]
         self.counters = Counters()
         self.status, self.message, self.t_fail = STATUS_OK, '', None
+        self.infeasible = False
         L = problem.sym.layout
         if state.qh.shape != (self.k, L.n) or state.zp.shape != (PREDICTOR_DEPTH, L.nz):
             raise SolveError(f'state history shapes {state.qh.shape}, {state.zp.shape} do '
@@ -244,11 +245,33 @@ class InverseStepper:
         return t, out.z, out
 
     def describe_failure(self, out: WindowOut, t_fail: float) -> str:
-        if out.status == STATUS_MARGIN:
+        """The one-line reason; a Newton or singularity failure where a feasibility margin
+        is already at or below zero (a rope of length 0, a trolley at the mast) is reported
+        as that infeasibility."""
+        self.infeasible = out.status == STATUS_MARGIN
+        if self.infeasible:
             mg = self.problem.sym.margins[out.margin_index]
             value = out.margins[out.steps, out.margin_index]
             return f'infeasible at t={t_fail:.6g} s: {mg.meaning} ({mg.name} = {value:.4g})'
+        violated = violated_margin(self.problem, out.z[out.steps])
+        if violated is not None:
+            self.infeasible = True
+            mg, value = violated
+            return f'infeasible at t={t_fail:.6g} s: {mg.meaning} ({mg.name} = {value:.4g})'
         return f'failed at t={t_fail:.6g} s: {STATUS_TEXT[out.status]}'
+
+
+def violated_margin(problem: Problem, z: np.ndarray):
+    """(Margin, value) of the first margin <= 0 at the solution row z, or None."""
+    if not problem.sym.margins or not np.all(np.isfinite(z)):
+        return None
+    g = problem.sym.f_step_margins(z, problem.p).full().ravel()
+    bad = np.flatnonzero(~(g > 0.0))
+    if bad.size == 0:
+        return None
+    finite = [i for i in bad if np.isfinite(g[i])]   # a NaN margin follows from another one
+    i = int(finite[0] if finite else bad[0])
+    return problem.sym.margins[i], float(g[i])
 
 
 # --- consistent start -------------------------------------------------------------------
@@ -476,6 +499,13 @@ def solve(problem: Problem, traj: Trajectory, options: Options | None = None, *,
     except StartError as exc:
         return _result(problem, options, 'failed', str(exc), t0, np.array([t0]),
                        np.full((1, L.nz), np.nan)[:0], np.zeros(0, int), Counters())
+    if options.check_margins:
+        violated = violated_margin(problem, start.z0)
+        if violated is not None:
+            mg, value = violated
+            return _result(problem, options, 'infeasible', f'infeasible at t={t0:.6g} s: '
+                           f'{mg.meaning} ({mg.name} = {value:.4g})', t0, np.array([t0]),
+                           np.zeros((0, L.nz)), np.zeros(0, int), Counters())
     stepper = InverseStepper(problem, options, start.state)
     t, z, out = stepper.advance(traj, steps)
     times = np.concatenate([[t0], t[:out.steps]])
@@ -484,7 +514,7 @@ def solve(problem: Problem, traj: Trajectory, options: Options | None = None, *,
     if out.status == STATUS_OK:
         return _result(problem, options, 'success', f'solved {steps} steps', None, times, rows,
                        iters, stepper.counters)
-    status = 'infeasible' if out.status == STATUS_MARGIN else 'failed'
+    status = 'infeasible' if stepper.infeasible else 'failed'
     return _result(problem, options, status, stepper.message, stepper.t_fail, times, rows,
                    iters, stepper.counters)
 
