@@ -456,21 +456,26 @@ def consistent_start(problem: Problem, traj: Trajectory, options: Options,
     if leaves_rest:
         # leaves rest at t0: start from the equilibrium a few steps before, so that internal
         # dynamics (if any) see rest, and BDF sees the smooth continuation of the motion
-        steps = RUN_IN_REST_STEPS
+        tries = [RUN_IN_REST_STEPS]
     else:
         T = max(options.run_in, RUN_IN_MIN_STEPS * options.dt)
         steps = int(math.ceil(T / options.dt - 1e-9))
-    ts = t0 - steps * options.dt
-    continuation = Taylor(t0, d, t_start=ts)
-    ds = derivatives_at(continuation, ts, 3)
-    if leaves_rest:
-        q, _, u = steady_state(problem, ds[0], np.zeros_like(ds[0]))
-        history = rest_state(problem, options, ts, q, u)
+        # shorter run-ins if the Taylor continuation leaves the feasible region backwards
+        tries = [steps] + [s for s in (steps // 3, steps // 9) if s >= 2 * METHODS[options.method] + 2]
+    for attempt, steps in enumerate(tries):
+        ts = t0 - steps * options.dt
+        continuation = Taylor(t0, d, t_start=ts)
+        ds = derivatives_at(continuation, ts, 3)
+        if leaves_rest:
+            q, _, u = steady_state(problem, ds[0], np.zeros_like(ds[0]))
+            history = rest_state(problem, options, ts, q, u)
+        else:
+            history = steady_history(problem, options, ts, *consistent_point(problem, ds))
+        stepper = InverseStepper(problem, options, history)
+        _, z, out = stepper.advance(continuation, steps, check_margins=False)
+        if out.status == STATUS_OK:
+            break
     else:
-        history = steady_history(problem, options, ts, *consistent_point(problem, ds))
-    stepper = InverseStepper(problem, options, history)
-    _, z, out = stepper.advance(continuation, steps, check_margins=False)
-    if out.status != STATUS_OK:
         raise StartError(f'no consistent start at t={t0:.6g} s: the run-in '
                          f'{stepper.message.split(":", 1)[-1].strip()}')
     stepper.state.t = t0

@@ -4,8 +4,8 @@ Every trajectory answers ``derivative(t, order)`` for order 0..8 (arrays (len(t)
 solver uses gamma and gamma''; the consistent start and the joins match up to gamma^(8),
 because a BDF-k step needs u (which depends on gamma^(4)) to be C^k where it starts.
 
-* ``Sampled``: quintic Hermite per interval when velocities and accelerations are given
-  (C2 at the samples), else an interpolating quintic B-spline (C4) through the samples.
+* ``Sampled``: through samples; with velocities and accelerations a degree-9 Hermite per
+  interval that matches them and is C4 at the samples, else a quintic B-spline (C4).
 * ``RestToRest``: y0 -> y1 in time T with the degree-9 polynomial whose derivatives 1..4
   vanish at both ends (smooth to the 4th derivative).
 * ``Join``: a Hermite bridge on [ta, tb] that matches derivatives 0..K of one trajectory at
@@ -63,20 +63,13 @@ class _Poly:
         return out
 
 
-def hermite_quintic(t: np.ndarray, y: np.ndarray, yd: np.ndarray, ydd: np.ndarray) -> PPoly:
-    """Piecewise quintic with given values, slopes and curvatures at the samples."""
-    h = np.diff(t)[:, None]
-    c0, c1, c2 = y[:-1], yd[:-1], ydd[:-1] / 2
-    R0 = y[1:] - (c0 + c1 * h + c2 * h ** 2)
-    R1 = yd[1:] - (c1 + 2 * c2 * h)
-    R2 = ydd[1:] - 2 * c2
-    c3 = (20 * R0 - 8 * R1 * h + R2 * h ** 2) / (2 * h ** 3)
-    c4 = (-30 * R0 + 14 * R1 * h - 2 * R2 * h ** 2) / (2 * h ** 4)
-    c5 = (12 * R0 - 6 * R1 * h + R2 * h ** 2) / (2 * h ** 5)
-    return PPoly(np.stack([c5, c4, c3, c2, c1, c0]), t)
+class Sampled:
+    """Desired outputs from samples (t, y [, y', y'']).
 
+    With velocities and accelerations: the C4 Hermite interpolant (``HermiteC4``) through
+    them; with velocities only: the same with y'' from a cubic spline of y'; with positions
+    only: the interpolating quintic B-spline (C4; lower degree for fewer than 6 samples)."""
 
-class Sampled(_Poly):
     def __init__(self, t: Sequence[float], y: np.ndarray, yd: np.ndarray | None = None,
                  ydd: np.ndarray | None = None):
         t = np.asarray(t, dtype=float)
@@ -85,19 +78,22 @@ class Sampled(_Poly):
             raise ValueError('a trajectory needs at least two samples')
         if not np.all(np.diff(t) > 0):
             raise ValueError('trajectory times must be strictly increasing')
-        if yd is not None and ydd is not None:
-            pp, k = hermite_quintic(t, y, np.reshape(yd, y.shape), np.reshape(ydd, y.shape)), 5
-        elif yd is not None:
-            # slopes only: quintic Hermite with curvatures from a C1 fit of the slopes
-            yd = np.reshape(yd, y.shape)
-            ydd = np.gradient(yd, t, axis=0, edge_order=2 if len(t) > 2 else 1)
-            pp, k = hermite_quintic(t, y, yd, ydd), 5
+        if yd is not None:
+            yd = np.reshape(np.asarray(yd, dtype=float), y.shape)
+            if ydd is None:
+                from scipy.interpolate import CubicSpline
+                ydd = CubicSpline(t, yd, axis=0)(t, 1) if len(t) > 2 else \
+                    np.repeat(((yd[1] - yd[0]) / (t[1] - t[0]))[None], 2, axis=0)
+            self._impl = HermiteC4(t, y, yd, np.reshape(np.asarray(ydd, dtype=float), y.shape))
         else:
             k = min(5, len(t) - 1)
             if k % 2 == 0:
                 k -= 1    # odd degrees interpolate with symmetric end conditions
-            pp = make_interp_spline(t, y, k=k)
-        super().__init__(pp, t[0], t[-1], y.shape[1], k)
+            self._impl = _Poly(make_interp_spline(t, y, k=k), t[0], t[-1], y.shape[1], k)
+        self.t0, self.t_end, self.m = float(t[0]), float(t[-1]), y.shape[1]
+
+    def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
+        return self._impl.derivative(t, order)
 
 
 class Join:
@@ -116,32 +112,82 @@ class Join:
         da, db = np.asarray(da, float), np.asarray(db, float)
         if da.shape != db.shape:
             raise ValueError(f'join ends differ in shape: {da.shape} and {db.shape}')
-        K, self.m = da.shape[0] - 1, da.shape[1]
+        self.m = da.shape[1]
         self.t0, self.t_end, self.T = float(ta), float(tb), float(T)
-        n = 2 * K + 1
-        b = np.zeros((n + 1, self.m))
-        # p^(r)(0) = n!/(n-r)! Delta^r b_0 / T^r, p^(r)(1) = n!/(n-r)! nabla^r b_n / T^r
-        for r in range(K + 1):
-            fwd = da[r] * T ** r * math.factorial(n - r) / math.factorial(n)
-            bwd = db[r] * T ** r * math.factorial(n - r) / math.factorial(n)
-            # b_r = Delta^r b_0 - sum_{i<r} C(r,i) (-1)^(r-i) b_i
-            b[r] = fwd - sum(math.comb(r, i) * (-1) ** (r - i) * b[i] for i in range(r))
-            # b_{n-r} = (-1)^r (nabla^r b_n - sum_{i<r} C(r,i) (-1)^i b_{n-i}) 
-            b[n - r] = (-1) ** r * (bwd - sum(math.comb(r, i) * (-1) ** i * b[n - i]
-                                              for i in range(r)))
-        self._ctrl = [b]
-        for r in range(1, MAX_ORDER + 1):       # control points of the derivatives in tau
-            prev = self._ctrl[-1]
-            deg = len(prev) - 1
-            self._ctrl.append(deg * np.diff(prev, axis=0) if deg > 0 else np.zeros((1, self.m)))
+        b = bernstein_from_ends(da, db, T)
+        self._ctrl = derivative_controls(b)
 
     def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        tau = np.clip((t - self.t0) / self.T, 0.0, 1.0)[:, None, None]
-        pts = np.broadcast_to(self._ctrl[order], (len(t),) + self._ctrl[order].shape).copy()
-        while pts.shape[1] > 1:                 # de Casteljau
-            pts = (1.0 - tau) * pts[:, :-1] + tau * pts[:, 1:]
-        out = pts[:, 0] / self.T ** order
+        tau = np.clip((t - self.t0) / self.T, 0.0, 1.0)
+        ctrl = self._ctrl[order]
+        out = de_casteljau(np.broadcast_to(ctrl, (len(t),) + ctrl.shape), tau) / self.T ** order
+        if order > 0:
+            out[(t < self.t0) | (t > self.t_end)] = 0.0
+        return out
+
+
+def bernstein_from_ends(da: np.ndarray, db: np.ndarray, T: float) -> np.ndarray:
+    """Control points (2K + 2, m) of the degree-(2K + 1) polynomial on [0, T] whose
+    derivatives 0..K are da at 0 and db at T:
+    p^(r)(0) = n!/(n-r)! Delta^r b_0 / T^r,  p^(r)(T) = n!/(n-r)! nabla^r b_n / T^r."""
+    K, m = da.shape[0] - 1, da.shape[1]
+    n = 2 * K + 1
+    b = np.zeros((n + 1, m))
+    for r in range(K + 1):
+        fwd = da[r] * T ** r * math.factorial(n - r) / math.factorial(n)
+        bwd = db[r] * T ** r * math.factorial(n - r) / math.factorial(n)
+        b[r] = fwd - sum(math.comb(r, i) * (-1) ** (r - i) * b[i] for i in range(r))
+        b[n - r] = (-1) ** r * (bwd - sum(math.comb(r, i) * (-1) ** i * b[n - i]
+                                          for i in range(r)))
+    return b
+
+
+def derivative_controls(b: np.ndarray) -> list[np.ndarray]:
+    """Control points of the derivatives 0..MAX_ORDER (in the local variable tau)."""
+    out = [b]
+    for _ in range(MAX_ORDER):
+        prev = out[-1]
+        deg = prev.shape[-2] - 1
+        out.append(deg * np.diff(prev, axis=-2) if deg > 0 else np.zeros_like(prev[..., :1, :]))
+    return out
+
+
+def de_casteljau(pts: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    """pts (N, n + 1, m) control points, tau (N,) in [0, 1] -> (N, m)."""
+    tau = tau[:, None, None]
+    pts = np.array(pts, dtype=float)
+    while pts.shape[1] > 1:
+        pts = (1.0 - tau) * pts[:, :-1] + tau * pts[:, 1:]
+    return pts[:, 0]
+
+
+class HermiteC4:
+    """Piecewise degree-9 Hermite through the given y, y', y'' and through y^(3), y^(4)
+    estimated from a cubic spline of the given y'': C4 at the samples, so that the inputs,
+    which depend on gamma^(4), stay continuous; the data are matched exactly."""
+
+    def __init__(self, t: np.ndarray, y: np.ndarray, yd: np.ndarray, ydd: np.ndarray):
+        from scipy.interpolate import CubicSpline
+        self.t = np.asarray(t, float)
+        self.t0, self.t_end, self.m = float(t[0]), float(t[-1]), y.shape[1]
+        if len(t) >= 3:
+            spline = CubicSpline(self.t, ydd, axis=0)
+            y3, y4 = spline(self.t, 1), spline(self.t, 2)
+        else:
+            y3 = np.repeat(((ydd[1] - ydd[0]) / (t[1] - t[0]))[None], 2, axis=0)
+            y4 = np.zeros_like(y3)
+        D = np.stack([y, yd, ydd, y3, y4], axis=1)          # (N, 5, m)
+        self.h = np.diff(self.t)
+        ctrl = np.stack([bernstein_from_ends(D[i], D[i + 1], self.h[i])
+                         for i in range(len(self.h))])       # (N - 1, 10, m)
+        self._ctrl = derivative_controls(ctrl)
+
+    def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        seg = np.clip(np.searchsorted(self.t, t, side='right') - 1, 0, len(self.h) - 1)
+        tau = np.clip((t - self.t[seg]) / self.h[seg], 0.0, 1.0)
+        out = de_casteljau(self._ctrl[order][seg], tau) / self.h[seg][:, None] ** order
         if order > 0:
             out[(t < self.t0) | (t > self.t_end)] = 0.0
         return out
