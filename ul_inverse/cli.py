@@ -215,7 +215,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         from .core.files import InputError
         from .core.model import ModelError
         from .core.solver import SolveError
-        if isinstance(exc, (InputError, ModelError, SolveError)):
+        try:
+            from .bag.errors import BagError
+        except ImportError:      # pragma: no cover - the bag package ships with the core
+            BagError = InputError
+        if isinstance(exc, (InputError, ModelError, SolveError, BagError)):
             print(f'{PROG}: {exc}', file=sys.stderr)
             return 2
         if os.environ.get('UL_INVERSE_DEBUG'):

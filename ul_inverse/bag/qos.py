@@ -1,0 +1,217 @@
+"""QoS profiles as rosbag2 (Jazzy, metadata version 9) stores them.
+
+A channel's ``offered_qos_profiles`` metadata is the YAML list of the profiles the
+publishers offered, enums as lower-case words (``keep_last``, ``reliable``, ...), times as
+``{sec, nsec}``; rosbag2_storage ``qos.cpp`` writes it with ``YAML::Dump``. Older bags
+(version <= 8) used integers; :func:`parse_profiles` reads both.
+
+Nothing here imports rclpy except :func:`from_rclpy` and :func:`to_rclpy`.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Iterable, NamedTuple, Sequence
+
+import yaml
+
+from . import yamlcpp
+
+# rmw's string names of the policies, by the enum values of rmw/types.h
+HISTORY = {0: 'system_default', 1: 'keep_last', 2: 'keep_all', 3: 'unknown'}
+RELIABILITY = {0: 'system_default', 1: 'reliable', 2: 'best_effort', 3: 'unknown',
+               4: 'best_available'}
+DURABILITY = {0: 'system_default', 1: 'transient_local', 2: 'volatile', 3: 'unknown',
+              4: 'best_available'}
+LIVELINESS = {0: 'system_default', 1: 'automatic', 2: 'manual_by_node', 3: 'manual_by_topic',
+              4: 'unknown', 5: 'best_available'}
+# history depth of the publishers replay creates and of the recorder's subscriptions: deep
+# enough that a burst does not overwrite samples not yet acknowledged
+DEEP_HISTORY = 1000
+
+
+class QosTime(NamedTuple):
+    """A QoS duration (deadline, lifespan, lease) in seconds and nanoseconds."""
+    sec: int
+    nsec: int
+
+    @property
+    def nanoseconds(self) -> int:
+        return self.sec * 1_000_000_000 + self.nsec
+
+
+# RMW_DURATION_INFINITE, as endpoints report "no deadline" in Jazzy
+INFINITE = QosTime(9223372036, 854775807)
+# RMW_DURATION_UNSPECIFIED: "use the default"
+UNSPECIFIED = QosTime(0, 0)
+
+
+@dataclass(frozen=True)
+class QosProfile:
+    """One offered QoS profile; field names and words as in rosbag2's YAML."""
+    history: str = 'keep_last'
+    depth: int = 10
+    reliability: str = 'reliable'
+    durability: str = 'volatile'
+    deadline: QosTime = field(default=INFINITE)
+    lifespan: QosTime = field(default=INFINITE)
+    liveliness: str = 'automatic'
+    liveliness_lease_duration: QosTime = field(default=INFINITE)
+    avoid_ros_namespace_conventions: bool = False
+
+    def __post_init__(self) -> None:
+        for name, words in (('history', HISTORY), ('reliability', RELIABILITY),
+                            ('durability', DURABILITY), ('liveliness', LIVELINESS)):
+            if getattr(self, name) not in words.values():
+                raise ValueError(f'QosProfile: {name} must be one of '
+                                 f'{sorted(words.values())}, got {getattr(self, name)!r}')
+        if self.depth < 0:
+            raise ValueError(f'QosProfile: depth must be >= 0, got {self.depth}')
+
+    def as_yaml_node(self) -> dict[str, Any]:
+        """The mapping rosbag2 writes, in its key order."""
+        return {
+            'history': self.history,
+            'depth': self.depth,
+            'reliability': self.reliability,
+            'durability': self.durability,
+            'deadline': {'sec': self.deadline.sec, 'nsec': self.deadline.nsec},
+            'lifespan': {'sec': self.lifespan.sec, 'nsec': self.lifespan.nsec},
+            'liveliness': self.liveliness,
+            'liveliness_lease_duration': {'sec': self.liveliness_lease_duration.sec,
+                                          'nsec': self.liveliness_lease_duration.nsec},
+            'avoid_ros_namespace_conventions': self.avoid_ros_namespace_conventions,
+        }
+
+
+def dump_profiles(profiles: Iterable[QosProfile]) -> str:
+    """The ``offered_qos_profiles`` text (``serialize_rclcpp_qos_vector``, version 9)."""
+    return yamlcpp.dump([p.as_yaml_node() for p in profiles])
+
+
+def _word(value: Any, words: dict[int, str], name: str) -> str:
+    if isinstance(value, bool):
+        raise ValueError(f'offered_qos_profiles: {name} must be a word or an integer')
+    if isinstance(value, int):
+        return words.get(value, 'unknown')
+    text = str(value).lower()
+    return text if text in words.values() else 'unknown'
+
+
+def _time(value: Any) -> QosTime:
+    if not isinstance(value, dict):
+        return UNSPECIFIED
+    return QosTime(int(value.get('sec', 0)), int(value.get('nsec', 0)))
+
+
+def profile_from_node(node: dict[str, Any]) -> QosProfile:
+    """A profile from one mapping of the YAML list (version 9 words or version 8 ints)."""
+    return QosProfile(
+        history=_word(node.get('history', 3), HISTORY, 'history'),
+        depth=int(node.get('depth', 0)),
+        reliability=_word(node.get('reliability', 3), RELIABILITY, 'reliability'),
+        durability=_word(node.get('durability', 3), DURABILITY, 'durability'),
+        deadline=_time(node.get('deadline')),
+        lifespan=_time(node.get('lifespan')),
+        liveliness=_word(node.get('liveliness', 4), LIVELINESS, 'liveliness'),
+        liveliness_lease_duration=_time(node.get('liveliness_lease_duration')),
+        avoid_ros_namespace_conventions=bool(node.get('avoid_ros_namespace_conventions', False)),
+    )
+
+
+def parse_profiles(text: str | Sequence[dict[str, Any]]) -> tuple[QosProfile, ...]:
+    """The profiles of an ``offered_qos_profiles`` value (YAML text or parsed list)."""
+    if isinstance(text, str):
+        if not text.strip():
+            return ()
+        try:
+            nodes = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise ValueError(f'offered_qos_profiles: not YAML ({exc})') from exc
+    else:
+        nodes = text
+    if nodes is None:
+        return ()
+    if not isinstance(nodes, list) or not all(isinstance(n, dict) for n in nodes):
+        raise ValueError('offered_qos_profiles: expected a list of mappings')
+    return tuple(profile_from_node(n) for n in nodes)
+
+
+def _compatible_core(p: QosProfile) -> tuple:
+    return (p.reliability, p.durability, p.deadline, p.liveliness, p.liveliness_lease_duration)
+
+
+def for_subscription(offers: Sequence[QosProfile], *, depth: int = DEEP_HISTORY) -> QosProfile:
+    """What to request so that every offer matches (rosbag2 ``adapt_request_to_offers``):
+    reliable only if all offer reliable, transient_local only if all offer it."""
+    reliable = bool(offers) and all(p.reliability == 'reliable' for p in offers)
+    latched = bool(offers) and all(p.durability == 'transient_local' for p in offers)
+    return QosProfile(history='keep_last', depth=depth,
+                      reliability='reliable' if reliable else 'best_effort',
+                      durability='transient_local' if latched else 'volatile',
+                      deadline=UNSPECIFIED, lifespan=UNSPECIFIED, liveliness='system_default',
+                      liveliness_lease_duration=UNSPECIFIED)
+
+
+def for_playback(offers: Sequence[QosProfile], *, depth: int = DEEP_HISTORY) -> QosProfile:
+    """What replay offers (rosbag2 ``adapt_offer_to_recorded_offers``): the recorded offer
+    when all agree on what affects compatibility, else the default; history keep_last."""
+    if offers and all(_compatible_core(p) == _compatible_core(offers[0]) for p in offers):
+        p = offers[0]
+        reliability = p.reliability if p.reliability in ('reliable', 'best_effort') else 'reliable'
+        durability = p.durability if p.durability in ('volatile', 'transient_local') else 'volatile'
+        return QosProfile(history='keep_last', depth=depth, reliability=reliability,
+                          durability=durability, deadline=_finite_or_unspecified(p.deadline),
+                          lifespan=_finite_or_unspecified(p.lifespan),
+                          liveliness=(p.liveliness if p.liveliness in ('automatic',
+                                      'manual_by_topic') else 'system_default'),
+                          liveliness_lease_duration=_finite_or_unspecified(
+                              p.liveliness_lease_duration),
+                          avoid_ros_namespace_conventions=p.avoid_ros_namespace_conventions)
+    return QosProfile(history='keep_last', depth=depth, deadline=UNSPECIFIED,
+                      lifespan=UNSPECIFIED, liveliness='system_default',
+                      liveliness_lease_duration=UNSPECIFIED)
+
+
+def _finite_or_unspecified(t: QosTime) -> QosTime:
+    return UNSPECIFIED if t == INFINITE else t
+
+
+def from_rclpy(profile: Any) -> QosProfile:
+    """From an rclpy ``QoSProfile`` (e.g. ``TopicEndpointInfo.qos_profile``)."""
+    def t(d: Any) -> QosTime:
+        ns = int(d.nanoseconds)
+        return QosTime(ns // 1_000_000_000, ns % 1_000_000_000)
+    return QosProfile(
+        history=HISTORY.get(int(profile.history), 'unknown'),
+        depth=int(profile.depth),
+        reliability=RELIABILITY.get(int(profile.reliability), 'unknown'),
+        durability=DURABILITY.get(int(profile.durability), 'unknown'),
+        deadline=t(profile.deadline), lifespan=t(profile.lifespan),
+        liveliness=LIVELINESS.get(int(profile.liveliness), 'unknown'),
+        liveliness_lease_duration=t(profile.liveliness_lease_duration),
+        avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions))
+
+
+def to_rclpy(profile: QosProfile) -> Any:
+    """An rclpy ``QoSProfile`` (history unknown/system_default become keep_last)."""
+    from rclpy.duration import Duration
+    from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
+                           ReliabilityPolicy)
+
+    def value(words: dict[int, str], word: str, default: int) -> int:
+        found = [k for k, w in words.items() if w == word and w not in ('unknown',)]
+        return found[0] if found else default
+    history = value(HISTORY, profile.history, 1)
+    if history == 0:
+        history = 1
+    return QoSProfile(
+        history=HistoryPolicy(history),
+        depth=max(profile.depth, 1),
+        reliability=ReliabilityPolicy(value(RELIABILITY, profile.reliability, 1)),
+        durability=DurabilityPolicy(value(DURABILITY, profile.durability, 2)),
+        deadline=Duration(nanoseconds=profile.deadline.nanoseconds),
+        lifespan=Duration(nanoseconds=profile.lifespan.nanoseconds),
+        liveliness=LivelinessPolicy(value(LIVELINESS, profile.liveliness.replace(
+            'manual_by_node', 'manual_by_topic'), 0)),
+        liveliness_lease_duration=Duration(nanoseconds=profile.liveliness_lease_duration.nanoseconds),
+        avoid_ros_namespace_conventions=profile.avoid_ros_namespace_conventions)

@@ -1,0 +1,290 @@
+"""``ul-inverse record [-o BAG] [TOPIC ...]``: the recorder node (name ``recorder``).
+
+Subscribes, as their publishers appear, to the loop's topics (INTERFACES.md §Topics;
+relative names resolve in the node's namespace) or to the topics given, and writes each
+message's bytes as received into an MCAP bag (:class:`~ul_inverse.bag.BagWriter`):
+receive time as log time, the publisher's source time as publish time. Stops on
+SIGINT/SIGTERM, ``--duration`` or ``--max-messages``, and finishes the file. Prints the
+bag's path on stdout at start; ``recorder: recording TOPIC (TYPE)`` on stderr for each
+topic as its subscription is made.
+
+From Python (the demo): :func:`start_recording` starts it as a process and returns a
+:class:`Recording` whose ``stop()`` ends it cleanly.
+"""
+from __future__ import annotations
+
+import argparse
+import functools
+import os
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Sequence
+
+from rclpy.node import Node
+
+from ..bag.errors import BagError, DiskFullError
+from ..bag.metadata import Topic
+from ..bag.qos import for_subscription, from_rclpy, to_rclpy
+from ..bag.schemas import message_class
+from ..bag.writer import FLUSH_PERIOD_S, BagSink, BagWriter, WriterOptions
+from .common import StopFlag, make_executor, ros_session, spin, spin_for, split_ros_args
+
+PROG = 'ul-inverse record'
+NODE_NAME = 'recorder'
+# the loop's topics (INTERFACES.md §Topics), relative so that namespaces apply
+DEFAULT_TOPICS: tuple[str, ...] = (
+    'desired_outputs', 'control', 'predicted_state', 'plan', 'control_plan', 'joint_states',
+    'outputs', 'applied_control', 'feedforward/status', 'visualization', '/clock')
+# how often the graph is polled for new publishers [s]
+DISCOVERY_PERIOD_S = 0.2
+# after a stop request: how long to take what already arrived before closing [s]
+DRAIN_S = 0.3
+READY_PREFIX = 'recorder: recording '
+
+
+@dataclass(frozen=True)
+class RecorderOptions:
+    """What to record and when to stop (None: no limit)."""
+    topics: tuple[str, ...] = DEFAULT_TOPICS
+    all_topics: bool = False
+    duration: float | None = None
+    max_messages: int | None = None
+
+
+class RecorderNode(Node):
+    """The ``recorder`` node writing into a bag: polls the graph for publishers of the
+    wanted topics, subscribes raw with a QoS that every offer matches, writes what
+    arrives."""
+
+    def __init__(self, writer: BagSink, options: RecorderOptions) -> None:
+        super().__init__(NODE_NAME)
+        self.writer = writer
+        self.options = options
+        self.wanted = {self.resolve_topic_name(t) for t in options.topics}
+        self.received = 0
+        self.skipped: set[str] = set()
+        self.recording: dict[str, Any] = {}
+        self.sim_time = bool(self.get_parameter('use_sim_time').value)
+        self.discovery_timer = self.create_timer(DISCOVERY_PERIOD_S, self.discover)
+        self.discover()
+
+    @property
+    def full(self) -> bool:
+        m = self.options.max_messages
+        return m is not None and self.received >= m
+
+    def wants(self, name: str) -> bool:
+        if self.options.all_topics:
+            return not any(part.startswith('_') for part in name.split('/'))
+        return name in self.wanted
+
+    def discover(self) -> None:
+        for name, types in self.get_topic_names_and_types():
+            if name in self.recording or name in self.skipped or not self.wants(name):
+                continue
+            if len(types) != 1:
+                self.skip(name, f'more than one type ({", ".join(types)})')
+                continue
+            publishers = self.get_publishers_info_by_topic(name)
+            if publishers:         # only subscribers so far: wait for a publisher
+                self.subscribe(name, types[0], publishers)
+
+    def skip(self, name: str, why: str) -> None:
+        self.skipped.add(name)
+        print(f'recorder: not recording {name}: {why}', file=sys.stderr, flush=True)
+
+    def subscribe(self, name: str, msgtype: str, publishers: list) -> None:
+        try:
+            cls = message_class(msgtype)
+        except ValueError as exc:
+            self.skip(name, str(exc))
+            return
+        offers = tuple(from_rclpy(p.qos_profile) for p in publishers)
+        hashes = {str(p.topic_type_hash) for p in publishers if p.topic_type_hash.version > 0}
+        topic = Topic(name=name, type=msgtype, offered_qos_profiles=offers,
+                      type_hash=hashes.pop() if len(hashes) == 1 else '')
+        channel = self.writer.add_topic(topic)
+        qos = to_rclpy(for_subscription(offers))
+        self.recording[name] = self.create_subscription(
+            cls, name, functools.partial(self.on_message, channel), qos, raw=True)
+        print(f'{READY_PREFIX}{name} ({msgtype})', file=sys.stderr, flush=True)
+
+    def on_message(self, channel: int, data: bytes, info: dict) -> None:
+        if self.full or self.writer.failed is not None:
+            return
+        if self.sim_time:
+            log_time = self.get_clock().now().nanoseconds
+        else:
+            log_time = info.get('received_timestamp') or time.time_ns()
+        self.writer.write(channel, data, log_time, info.get('source_timestamp') or log_time)
+        self.received += 1
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=PROG, description='Record topics into an MCAP bag '
+                                '(rosbag2 / Foxglove compatible). Stops on Ctrl-C or SIGTERM.')
+    p.add_argument('topics', nargs='*', metavar='TOPIC',
+                   help='topics to record (default: the loop\'s topics: '
+                        + ' '.join(DEFAULT_TOPICS) + ')')
+    p.add_argument('-o', '--output', metavar='BAG',
+                   help='bag file to create (never overwritten; default: a new '
+                        'bags/<prefix>-<time>.mcap); an existing folder: a new name inside')
+    p.add_argument('-a', '--all', action='store_true', help='record every topic')
+    p.add_argument('--prefix', default='recording', help='name prefix of a default bag name')
+    p.add_argument('--duration', type=float, metavar='S', help='stop after S seconds')
+    p.add_argument('--max-messages', type=int, metavar='N', help='stop after N messages')
+    p.add_argument('--flush-period', type=float, default=FLUSH_PERIOD_S, metavar='S',
+                   help=f'write the open chunk out at least this often (default {FLUSH_PERIOD_S})')
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    own, ros_args = split_ros_args(list(sys.argv[1:] if argv is None else argv))
+    args = build_parser().parse_args(own)
+    if args.duration is not None and args.duration <= 0:
+        raise SystemExit(f'{PROG}: --duration must be > 0, got {args.duration}')
+    if args.max_messages is not None and args.max_messages <= 0:
+        raise SystemExit(f'{PROG}: --max-messages must be > 0, got {args.max_messages}')
+    options = RecorderOptions(topics=tuple(args.topics) or DEFAULT_TOPICS,
+                              all_topics=args.all, duration=args.duration,
+                              max_messages=args.max_messages)
+    stop = StopFlag()
+    stop.install()          # from here on, a signal ends the recording, never the process
+    try:
+        try:
+            writer = BagWriter(args.output, prefix=args.prefix,
+                               options=WriterOptions(flush_period=args.flush_period))
+        except (BagError, ValueError) as exc:
+            print(f'{PROG}: {exc}', file=sys.stderr)
+            return 1
+        print(writer.path, flush=True)
+        error: BagError | None = None
+        try:
+            error = record(writer, options, ros_args, stop=stop)
+        finally:
+            try:
+                writer.close()
+            except BagError as exc:
+                error = error or exc
+    finally:
+        stop.restore()
+    counts = writer.topic_counts()
+    print(f'{PROG}: {writer.message_count} messages on {sum(1 for n in counts.values() if n)} '
+          f'topics in {writer.path}' + ('' if writer.complete else
+                                        f' (incomplete: run ul-inverse recover {writer.path})'),
+          file=sys.stderr)
+    if error is not None:
+        print(f'{PROG}: {error}', file=sys.stderr)
+        return 1
+    return 0
+
+
+def record(writer: BagSink, options: RecorderOptions, ros_args: Sequence[str] = (), *,
+           stop: StopFlag | None = None) -> BagError | None:
+    """Run the recorder node into ``writer`` until a stop; the error that ended it, if any.
+
+    Does not close ``writer``.
+    """
+    with ros_session(ros_args, program=NODE_NAME, stop=stop) as stop:
+        node = RecorderNode(writer, options)
+        executor = make_executor([node])
+        deadline = None if options.duration is None else time.monotonic() + options.duration
+
+        def done() -> bool:
+            return node.full or (deadline is not None and time.monotonic() >= deadline)
+
+        try:
+            reason = spin(executor, stop, until=done, on_tick=writer.maybe_flush)
+            if reason == 'signal' and not node.full:
+                spin_for(executor, DRAIN_S)
+        except DiskFullError as exc:
+            return exc
+        except BagError as exc:
+            return exc
+        finally:
+            executor.remove_node(node)
+            node.destroy_node()
+    return None
+
+
+@dataclass
+class Recording:
+    """A recorder process started by :func:`start_recording`."""
+    process: subprocess.Popen
+    path: Path
+    topics: dict[str, str] = field(default_factory=dict)     # topic -> type, as subscribed
+    stderr_lines: list[str] = field(default_factory=list)
+    _lock: threading.Lock = field(default_factory=threading.Lock)
+
+    def wait_for_topics(self, names: Sequence[str], timeout: float = 10.0) -> bool:
+        """Until the recorder subscribed to all ``names`` (absolute); False on timeout."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            with self._lock:
+                if all(n in self.topics for n in names):
+                    return True
+            if self.process.poll() is not None:
+                return False
+            time.sleep(0.05)
+        return False
+
+    def stop(self, timeout: float = 10.0) -> int:
+        """SIGINT, wait for the bag to be finished; the exit status (kills on timeout)."""
+        import signal
+        if self.process.poll() is None:
+            self.process.send_signal(signal.SIGINT)
+        try:
+            return self.process.wait(timeout)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            return self.process.wait()
+
+
+def start_recording(output: str | os.PathLike | None = None, topics: Sequence[str] = (), *,
+                    extra_args: Sequence[str] = (), env: dict[str, str] | None = None,
+                    timeout: float = 20.0) -> Recording:
+    """Start ``ul-inverse record`` as a process of this Python; returns once the bag exists.
+
+    ``extra_args`` e.g. ``['--ros-args', '-r', '__ns:=/robot']``. Stop it with
+    :meth:`Recording.stop`.
+    """
+    cmd = [sys.executable, '-m', 'ul_inverse.cli', 'record', *topics]
+    if output is not None:
+        cmd += ['-o', os.fspath(output)]
+    cmd += list(extra_args)
+    process = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               env=env)
+    line = _readline(process, timeout)
+    if not line:
+        process.wait(5)
+        err = process.stderr.read() if process.stderr else ''
+        raise BagError(f'the recorder did not start: {err.strip().splitlines()[-1] if err.strip() else "no output"}')
+    recording = Recording(process, Path(line.strip()))
+
+    def follow() -> None:
+        assert process.stderr is not None
+        for text in process.stderr:
+            with recording._lock:
+                recording.stderr_lines.append(text.rstrip('\n'))
+                if text.startswith(READY_PREFIX):
+                    name, _, rest = text[len(READY_PREFIX):].strip().partition(' ')
+                    recording.topics[name] = rest.strip('()')
+    threading.Thread(target=follow, daemon=True).start()
+    return recording
+
+
+def _readline(process: subprocess.Popen, timeout: float) -> str:
+    result: list[str] = []
+    reader = threading.Thread(target=lambda: result.append(process.stdout.readline()),
+                              daemon=True)
+    reader.start()
+    reader.join(timeout)
+    return result[0] if result else ''
+
+
+if __name__ == '__main__':
+    sys.exit(main())
