@@ -127,19 +127,20 @@ class Join:
         return out
 
 
-def bernstein_from_ends(da: np.ndarray, db: np.ndarray, T: float) -> np.ndarray:
-    """Control points (2K + 2, m) of the degree-(2K + 1) polynomial on [0, T] whose
-    derivatives 0..K are da at 0 and db at T:
+def bernstein_from_ends(da: np.ndarray, db: np.ndarray, T) -> np.ndarray:
+    """Control points (..., 2K + 2, m) of the degree-(2K + 1) polynomial on [0, T] whose
+    derivatives 0..K are da at 0 and db at T (da, db: (..., K + 1, m); T scalar or (...)):
     p^(r)(0) = n!/(n-r)! Delta^r b_0 / T^r,  p^(r)(T) = n!/(n-r)! nabla^r b_n / T^r."""
-    K, m = da.shape[0] - 1, da.shape[1]
+    K = da.shape[-2] - 1
     n = 2 * K + 1
-    b = np.zeros((n + 1, m))
+    T = np.asarray(T, dtype=float)[..., None]
+    b = np.zeros(da.shape[:-2] + (n + 1, da.shape[-1]))
     for r in range(K + 1):
-        fwd = da[r] * T ** r * math.factorial(n - r) / math.factorial(n)
-        bwd = db[r] * T ** r * math.factorial(n - r) / math.factorial(n)
-        b[r] = fwd - sum(math.comb(r, i) * (-1) ** (r - i) * b[i] for i in range(r))
-        b[n - r] = (-1) ** r * (bwd - sum(math.comb(r, i) * (-1) ** i * b[n - i]
-                                          for i in range(r)))
+        c = T ** r * math.factorial(n - r) / math.factorial(n)
+        b[..., r, :] = da[..., r, :] * c - sum(math.comb(r, i) * (-1) ** (r - i) * b[..., i, :]
+                                               for i in range(r))
+        b[..., n - r, :] = (-1) ** r * (db[..., r, :] * c - sum(
+            math.comb(r, i) * (-1) ** i * b[..., n - i, :] for i in range(r)))
     return b
 
 
@@ -179,8 +180,7 @@ class HermiteC4:
             y4 = np.zeros_like(y3)
         D = np.stack([y, yd, ydd, y3, y4], axis=1)          # (N, 5, m)
         self.h = np.diff(self.t)
-        ctrl = np.stack([bernstein_from_ends(D[i], D[i + 1], self.h[i])
-                         for i in range(len(self.h))])       # (N - 1, 10, m)
+        ctrl = bernstein_from_ends(D[:-1], D[1:], self.h)    # (N - 1, 10, m)
         self._ctrl = derivative_controls(ctrl)
 
     def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
