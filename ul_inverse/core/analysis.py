@@ -17,6 +17,7 @@ INTERNAL_H = 1e-4   # s, step of the Euler map whose persistent modes are the in
 PERSISTENT = 0.5    # |lambda| h below this: a mode the step does not forget
 INTERNAL_SAMPLES = 40   # states along the trajectory where the internal modes are computed
 NEUTRAL = 1e-6      # 1/s: real parts within +-NEUTRAL count as neither decaying nor growing
+MAX_PARTITIONS = 5000   # free_coordinates tries every square block W of Phi_q up to this many
 
 
 @dataclass(frozen=True)
@@ -138,9 +139,14 @@ def free_coordinates(problem, q) -> list[int]:
     """The k coordinates the outputs do not fix: the complement of the best-conditioned
     square block W of Phi_q (the coordinate partition of the D projection)."""
     from itertools import combinations
+    from math import comb
     n, m = problem.model.n, problem.model.m
-    Phi_q = problem.C(q) @ np.linalg.inv(problem.A(q))
-    best = min(combinations(range(n), m), key=lambda cols: np.linalg.cond(Phi_q[:, cols]))
+    Phi_q = problem.C(q) @ np.linalg.pinv(problem.A(q))
+    if comb(n, m) > MAX_PARTITIONS:         # large systems: pivoted QR picks W instead
+        from scipy.linalg import qr
+        best = tuple(qr(Phi_q, pivoting=True)[2][:m])
+    else:
+        best = min(combinations(range(n), m), key=lambda cols: np.linalg.cond(Phi_q[:, cols]))
     return [i for i in range(n) if i not in best]
 
 
