@@ -177,9 +177,12 @@ def test_plant_with_control_surface_forces_is_orthogonal_with_unstable_internal_
 @pytest.mark.parametrize('control_forces', [0, 1])
 def test_steady_level_flight_is_the_independent_trim(control_forces):
     alpha, de, T = independent_trim(control_forces)
-    r = solve(problem(control_forces), level_flight(), Options(dt=0.01))
+    # the plant's trim is unstable: its internal dynamics run away within ~2 s (then the
+    # elevator limit refuses the motion), so only its first row is the trim
+    r = solve(problem(control_forces), level_flight(), Options(dt=0.01),
+              t_end=None if control_forces == 0 else 1.0)
     assert r.success, r.message
-    rows = [0, len(r.t) - 1] if control_forces == 0 else [0]    # the plant's trim is unstable
+    rows = [0, len(r.t) - 1] if control_forces == 0 else [0]
     for i in rows:
         assert abs(r.q[i, 4] - alpha) < 1e-6
         assert abs(r.u[i, 1] - de) < 1e-6
@@ -241,3 +244,9 @@ def test_open_loop_flight_of_the_inverse_model_stays_within_half_a_metre_for_30_
     path = example('aircraft_example').derivative(sol.t, 0)[:, :3]
     deviation = np.linalg.norm(sol.y[:3].T - path, axis=1)
     assert deviation.max() < 0.5        # measured 0.046 m (backward Euler, dt = 10 ms)
+
+
+def test_the_plant_variant_running_away_is_refused_by_a_control_limit():
+    r = solve(problem(1), level_flight(), Options(dt=0.01))
+    assert r.status == 'infeasible' and 'deflection needed exceeds its limit' in r.message
+    assert np.all(np.abs(r.u[:, :3]) <= 0.5)

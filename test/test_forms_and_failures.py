@@ -83,3 +83,14 @@ def test_a_trajectory_shorter_than_one_step_is_refused():
     problem = Problem(get_model('two_mass'))
     with pytest.raises(ValueError, match='shorter than one step'):
         solve(problem, RestToRest([0.0], [1.0], 0.0, 0.0005), Options(dt=1e-3))
+
+
+@pytest.mark.parametrize('method', ['euler', 'bdf4'])
+def test_newton_converges_whatever_the_size_of_the_forces(method):
+    """Heavy masses and a stiff spring (forces ~1e6 N): the u, mu, w steps stall at their
+    rounding floor, eps |M q| / h^2, far above any fixed absolute tolerance."""
+    params = dict(m1=1e6, m2=2e6, k=1e8, d=0.5)
+    motion = RestToRest([0.0], [1.0], 0.0, 2.0)
+    result = solve(Problem(get_model('two_mass'), params), motion, Options(dt=1e-3, method=method))
+    assert result.success, result.message
+    assert result.counters.newton_iterations <= 3 * result.counters.steps

@@ -91,7 +91,8 @@ def cmd_solve(args) -> int:
     traj = _trajectory(model, args.trajectory)
     options = Options(dt=args.dt, method=args.method)
     from .core.analysis import check_rank_condition
-    problem_msg = check_rank_condition(problem, traj.derivative(traj.t0, 0)[0])
+    problem_msg = check_rank_condition(problem, traj.derivative(traj.t0, 0)[0],
+                                       traj.derivative(traj.t0, 1)[0])
     if problem_msg:
         raise CliError(f'{args.system}: {problem_msg}', 2)
     t_start = time.perf_counter()

@@ -193,12 +193,14 @@ def rank_condition_message(structure: Structure) -> str | None:
             '(or inputs)')
 
 
-def check_rank_condition(problem, y0) -> str | None:
-    """Condition (3.3) at the static equilibrium for the outputs y0, before any solve."""
+def check_rank_condition(problem, y0, yd=None) -> str | None:
+    """Condition (3.3) at the steady state for the outputs y0 (moving at yd), before any
+    solve: the static equilibrium at rest, the steady motion otherwise (an aircraft)."""
     from .solver import steady_state
+    yd = np.zeros(problem.model.m) if yd is None else np.asarray(yd, float)
     try:
-        q, v, u = steady_state(problem, np.asarray(y0, float), np.zeros(problem.model.m))
+        q, v, u = steady_state(problem, np.asarray(y0, float), yd)
         structure = analyze_states(problem, q[None], v[None], u[None])
     except (np.linalg.LinAlgError, ValueError, FloatingPointError):
-        return None     # no equilibrium to judge by: the solver reports what goes wrong
+        return None     # no steady state to judge by: the solver reports what goes wrong
     return rank_condition_message(structure)

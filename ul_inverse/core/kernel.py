@@ -42,6 +42,7 @@ BDF_ALPHA = {
 }
 CFLAGS = ('-O2', '-fPIC', '-shared', '-fno-math-errno')
 PREDICTOR_DEPTH = 3   # previous solutions kept for the polynomial predictor
+STALL = 0.5           # as kernel_driver.c: u, mu, w steps shrinking less than this: rounding floor
 
 
 def cache_dir() -> Path:
@@ -127,7 +128,7 @@ def _window_python(sym: Symbolic, N, k, alpha, h, p, gam, gamdd, qh, vh, zp, npr
         ctx[1 + 2 * n + m:1 + 2 * n + 2 * m] = gamdd[step]
         ctx[-1] = 1.0 / (h * h)
         z = _predict(zp, npred)
-        it, converged = 0, False
+        it, converged, prev_rest = 0, False, np.inf
         while not converged:
             if it >= max_iter:
                 status = STATUS_NEWTON
@@ -145,11 +146,13 @@ def _window_python(sym: Symbolic, N, k, alpha, h, p, gam, gamdd, qh, vh, zp, npr
                 status = STATUS_SINGULAR
                 break
             z = z + dz
-            err = np.max(np.abs(dz) / (atol * ascale + rtol * np.abs(z)))
-            if not np.isfinite(err):
+            err = np.abs(dz) / (atol * ascale + rtol * np.abs(z))
+            err_qv, err_rest = np.max(err[:2 * n]), np.max(err[2 * n:])
+            if not (np.isfinite(err_qv) and np.isfinite(err_rest)):
                 status = STATUS_NONFINITE
                 break
-            converged = err <= 1.0
+            converged = err_qv <= 1.0 and (err_rest <= 1.0 or (it >= 2 and err_rest > STALL * prev_rest))
+            prev_rest = err_rest
         total += it
         iters[step] = it
         zout[step] = z

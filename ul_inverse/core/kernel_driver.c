@@ -6,7 +6,9 @@
  * each step solved by Newton's method with the exact Jacobian and LU with partial pivoting.
  * Newton stops when every increment |dz_i| <= atol h^-d_i + rtol |z_i|, d_i the number of
  * differentiations that lie between z_i and the positions (0 for q, 1 for v, 2 for u, mu, w):
- * u reaches q only through h^2 in an index-3 DAE, so its rounding floor is eps/h^2.
+ * u reaches q only through h^2 in an index-3 DAE, so its rounding floor is eps/h^2 times the
+ * size of the forces; once q and v have converged, u, mu and w are accepted where their
+ * steps stop shrinking (that floor), whatever the units of the model.
  * The Python twin of this loop is kernel.py:_window_python; both must stay identical.
  */
 #include <math.h>
@@ -18,6 +20,7 @@
 #define UL_SINGULAR 2  /* the Jacobian is singular (C or the partition degenerate) */
 #define UL_NONFINITE 3 /* NaN or inf in the residual or the Jacobian */
 #define UL_MARGIN 4    /* a feasibility margin is not positive */
+#define STALL 0.5      /* u, mu, w steps shrinking by less than this: their rounding floor */
 
 typedef long long int ul_int;
 int ulk_rj(const double** arg, double** res, ul_int* iw, double* w, int mem);
@@ -116,6 +119,7 @@ int ul_window(int N, int n, int m, int nz, int ng, int k, const double* alpha, d
     const double* arg[3] = {z, ctx, p};
     double* res[2] = {r, J};
     int it = 0, converged = 0;
+    double prev_rest = INFINITY;
     while (!converged) {
       if (it >= max_iter) { status = UL_NEWTON; break; }
       ulk_rj(arg, res, iw_rj, w_rj, 0);
@@ -126,14 +130,17 @@ int ul_window(int N, int n, int m, int nz, int ng, int k, const double* alpha, d
       for (int i = 0; i < nz && status == UL_OK; ++i) if (!isfinite(r[i])) status = UL_NONFINITE;
       if (status != UL_OK) break;
       if (lu_solve(nz, J, r) != UL_OK) { status = UL_SINGULAR; break; }
-      double err = 0.0;
+      double err_qv = 0.0, err_rest = 0.0;
       for (int i = 0; i < nz; ++i) {
         z[i] += r[i];
         double e = fabs(r[i]) / (atol * ascale[i] + rtol * fabs(z[i]));
-        if (!(e <= err)) err = e; /* also catches NaN */
+        if (i < 2 * n) { if (!(e <= err_qv)) err_qv = e; } /* also catches NaN */
+        else if (!(e <= err_rest)) err_rest = e;
       }
-      if (!isfinite(err)) { status = UL_NONFINITE; break; }
-      converged = err <= 1.0;
+      if (!isfinite(err_qv) || !isfinite(err_rest)) { status = UL_NONFINITE; break; }
+      /* u, mu, w converged, or stalled at their rounding floor once q and v have converged */
+      converged = err_qv <= 1.0 && (err_rest <= 1.0 || (it >= 2 && err_rest > STALL * prev_rest));
+      prev_rest = err_rest;
     }
     total += it;
     iters[step] = it;

@@ -14,8 +14,10 @@ A solver is a stepper plus a driver (as in scipy.integrate):
 Consistent start (METHOD.md): at rest (all derivatives 1..8 of gamma vanish at t0), the
 history is the static equilibrium Q(q, 0, u) = 0, Phi(q) = gamma(t0). Otherwise the history
 is made by a run-in: the same method runs over [t0 - T, t0] (T = 0.1 s, at least 30 steps)
-along the Taylor polynomial of gamma at t0 (degree 8), starting from the quasi-steady state
-there; the index-3 structure wipes out that start's inconsistency within a few steps. The
+along the Taylor polynomial of gamma at t0 (degree 8), starting from a consistent point
+there (``consistent_point``: for a flat system q and v are right there, and the index-3
+structure settles u within a few steps; slow internal modes, like the ship's heading, rely
+on that point being consistent, not on the run-in). The
 state at t0 is then the discrete solution itself (no (v1 - v0)/h = q''/2 jump at the first
 step), and the history before t0 is the smooth continuation of the motion, so BDF-k keeps
 its order from the first step (u needs gamma in C^(k+4) across t0). A move that leaves rest
@@ -284,14 +286,18 @@ def is_at_rest(traj: Trajectory, t0: float, upto: int = MAX_ORDER) -> bool:
 
 
 def steady_state(problem: Problem, y: np.ndarray, yd: np.ndarray, *,
-                 guess_q: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                 guess_q: np.ndarray | None = None, direction: np.ndarray | None = None
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(q, v, u) with Phi(q) = y, C v = yd and Q(q, v, u) = 0 as nearly as possible.
 
     At rest (yd = 0) this is the static equilibrium, solved exactly; in motion it is the
-    quasi-steady state that starts the run-in (the run-in removes what is left)."""
+    quasi-steady state that starts the run-in (the run-in removes what is left).
+    ``direction``: where a motion from rest will go (the first nonzero derivative of gamma),
+    for models whose equilibrium is not unique (a ship at rest may head anywhere)."""
     model, sym = problem.model, problem.sym
     n, m = model.n, model.m
-    q0 = problem.nominal(y, yd) if guess_q is None else guess_q
+    hint = yd if np.any(yd) or direction is None else direction
+    q0 = problem.nominal(y, hint) if guess_q is None else guess_q
     C0 = problem.C(q0)
     v0 = np.linalg.lstsq(C0, yd, rcond=None)[0] if np.any(yd) else np.zeros(n)
     x0 = np.concatenate([q0, v0, np.zeros(m)])
@@ -442,14 +448,24 @@ class Start:
     run_in: InverseStepper | None = None
 
 
+def first_motion(d: np.ndarray) -> np.ndarray | None:
+    """The first derivative of gamma (order >= 1) that is not zero: where the motion goes."""
+    scale = 1.0 + np.max(np.abs(d[0]))
+    for row in d[1:]:
+        if np.any(np.abs(row) > REST_TOL * scale):
+            return row
+    return None
+
+
 def consistent_start(problem: Problem, traj: Trajectory, options: Options,
                      t0: float | None = None) -> Start:
     """The discrete history at t0 that continues the motion without a start-up jump."""
     t0 = traj.t0 if t0 is None else t0
     d = derivatives_at(traj, t0, JOIN_ORDER)
     L = problem.sym.layout
+    direction = first_motion(d)
     if is_at_rest(traj, t0):
-        q, _, u = steady_state(problem, d[0], np.zeros_like(d[0]))
+        q, _, u = steady_state(problem, d[0], np.zeros_like(d[0]), direction=direction)
         state = rest_state(problem, options, t0, q, u)
         return Start(state=state, z0=state.zp[0].copy(), at_rest=True)
     leaves_rest = is_at_rest(traj, t0, 4)
@@ -467,7 +483,7 @@ def consistent_start(problem: Problem, traj: Trajectory, options: Options,
         continuation = Taylor(t0, d, t_start=ts)
         ds = derivatives_at(continuation, ts, 3)
         if leaves_rest:
-            q, _, u = steady_state(problem, ds[0], np.zeros_like(ds[0]))
+            q, _, u = steady_state(problem, ds[0], np.zeros_like(ds[0]), direction=direction)
             history = rest_state(problem, options, ts, q, u)
         else:
             history = steady_history(problem, options, ts, *consistent_point(problem, ds))

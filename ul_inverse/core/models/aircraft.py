@@ -24,7 +24,7 @@ from typing import Any, Mapping
 import casadi as ca
 import numpy as np
 
-from ..model import Equations, Model, Parameter, Symbols
+from ..model import Margin, Equations, Model, Parameter, Symbols
 
 G = 9.81
 V_MIN = 1.0             # m/s: below this the speed in the aerodynamic terms is frozen
@@ -62,6 +62,8 @@ PARAMETERS = (
     Parameter('Cnr', -0.125, '1/rad', ''),
     Parameter('Cnda', -0.0035, '1/rad', ''),
     Parameter('Cndr', -0.072, '1/rad', ''),
+    Parameter('delta_max', 0.5, 'rad', 'control surface deflection limit (aileron, elevator, '
+              'rudder; about 29 deg, added here: MODELS.md gives none)'),
     Parameter('control_forces', False, '', 'false: inverse model (control surfaces make '
               'moments only); true: the plant, CLde and CYdr included'),
 )
@@ -126,7 +128,16 @@ def equations(s: Symbols) -> Equations:
                    moment - ca.cross(omega, ca.mtimes(I, omega)))
     M = ca.diagcat(mass * ca.SX.eye(3), I)
     A = ca.diagcat(rotation(phi, theta, psi), euler_rates(phi, theta))
-    return Equations(M=M, Q=Q, Phi=ca.vertcat(s.q[0], s.q[1], s.q[2], phi), A=A)
+    surfaces = ('delta_a', 'delta_e', 'delta_r')
+    margins = tuple(
+        Margin(f'{name}_limit', p['delta_max'] - ca.fabs(s.u[i]),
+               f'the {name} deflection needed exceeds its limit delta_max')
+        for i, name in enumerate(surfaces)) + (
+        Margin('thrust', s.u[3], 'the thrust needed is not positive (the motion asks for braking)'),
+        Margin('pitch', ca.cos(theta) - 0.05, 'pitch within 3 deg of +-90 deg: the Euler angles '
+               'are singular there'),
+    )
+    return Equations(M=M, Q=Q, Phi=ca.vertcat(s.q[0], s.q[1], s.q[2], phi), A=A, margins=margins)
 
 
 def nominal(p: Mapping[str, Any], y0: Any = None, yd: Any = None) -> np.ndarray:
