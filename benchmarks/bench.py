@@ -122,10 +122,8 @@ def bench_closed_form(system: str, problem, traj, repeats: int) -> dict | None:
         fn = lambda: flat.two_mass(np.array([traj.derivative(t, k)[:, 0] for k in range(5)]), **problem.params)
     elif system in ('overhead_crane', 'rotary_crane'):
         from ul_inverse.core import flat_cranes
-        name = {'overhead_crane': 'overhead', 'rotary_crane': 'rotary'}[system]
-        if not hasattr(flat_cranes, 'closed_form'):
-            return None
-        fn = lambda: flat_cranes.closed_form(name, traj, t, problem.params)
+        oracle = getattr(flat_cranes, system)
+        fn = lambda: oracle(traj, t, problem.params)
     else:
         return None
     fn()
