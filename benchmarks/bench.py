@@ -18,6 +18,7 @@ from ul_inverse.core.trajectory import RestToRest
 
 from baseline_fd import FiniteDifferenceEuler
 
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # a smooth 4 s motion per system, at rest before and after (outputs: from, to)
 MOTIONS = {
     'two_mass': ([0.0], [1.0]),
@@ -26,6 +27,8 @@ MOTIONS = {
     'rotary_crane': ([5.0, 0.0, -4.0], [3.0, 3.0, -5.0]),
     'ship': None,      # from the shipped example (a motion from steady speed)
     'aircraft': None,
+    # the overhead crane written as a model file: same motion, to compare the speed
+    os.path.join(ROOT, 'config', 'models', 'overhead_crane.yaml'): ([0.0, 0.0, -5.0], [3.0, 2.0, -3.0]),
 }
 WINDOW = 2.0          # s, the receding window of the feedforward node
 DT = 1e-3
@@ -137,12 +140,14 @@ def main(argv) -> int:
     parser.add_argument('--systems', nargs='*')
     args = parser.parse_args(argv)
     systems = args.systems or (['overhead_crane', 'two_mass', 'elastic_arm', 'rotary_crane',
-                                'ship', 'aircraft'])
+                                'ship', 'aircraft',
+                                os.path.join(ROOT, 'config', 'models', 'overhead_crane.yaml')])
     methods = ['euler', 'bdf2', 'bdf4'] if args.quick else list(METHODS)
     repeats = 3 if args.quick else 7
     fd_steps = 30 if args.quick else 100
     results = []
     for system in systems:
+        system_name = os.path.relpath(system, ROOT) if os.path.isabs(system) else system
         try:
             model = get_model(system)
         except Exception as exc:
@@ -156,7 +161,7 @@ def main(argv) -> int:
         fd = bench_fd_baseline(problem, traj, fd_steps)
         closed = bench_closed_form(system, problem, traj, repeats)
         for method in methods:
-            entry = {'system': system, 'method': method, 'dt': DT,
+            entry = {'system': system_name, 'method': method, 'dt': DT,
                      'compiled': problem.kernel.compiled, 'kernel_load_s': build_s}
             entry.update(bench_method(problem, traj, method, repeats))
             entry['baseline'] = fd
