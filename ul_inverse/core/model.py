@@ -78,13 +78,14 @@ class Equations:
 class Model:
     """A system: names, parameters and the function that writes its equations.
 
-    ``nominal(p, y0)`` returns a guess of q (n,) for outputs y0 (used
-    only as the starting point of the consistent-start solve; a nominal that takes a third
-    argument, ``nominal(p, y0, yd)``, also gets the outputs' velocity: the heading of a
-    start in motion); a parameter whose default is a bool is a switch (true/false or 1/0,
-    1.0/0.0 in the parameter vector); ``derive(p)`` fills in
-    parameters whose default depends on others (returns the completed dict).
-    ``gains`` are the plant's default PD gains per input: (coordinate index, kp, kd).
+    ``nominal(p, y0[, yd])``: a guess of q (n,) for outputs y0 (and their velocity yd, for
+    models whose guess depends on the direction of motion: ship, aircraft), used only to
+    start the consistent-start solve. ``derive(p)``: fills in parameters whose default
+    depends on others (the ship's output point) and returns the completed dict.
+    ``structural``: parameters that select a variant and are not in the parameter vector
+    (the elastic arm's ``links``). ``rest_outputs``: outputs of a typical rest position.
+    A parameter whose default is a bool is a switch (true/false or 1/0; 1.0/0.0 in the
+    parameter vector).
     """
     name: str
     q_names: tuple[str, ...]
