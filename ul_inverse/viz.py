@@ -1,0 +1,581 @@
+"""What to draw of each machine: parts in the world frame, from q and the parameters.
+
+Pure geometry (numpy only; no ROS, no matplotlib): :class:`Machine` turns a coordinate
+vector q into a fixed, ordered tuple of :class:`Part` (spheres, boxes, cylinders, line
+strips, point lists) with sizes and colours. ``ul_inverse.nodes.markers`` turns the parts
+into a ``visualization_msgs/MarkerArray`` (RViz, Foxglove), ``ul_inverse.animate`` into
+matplotlib frames. The same parts in the same order for every q of a system: a part's index
+is its marker id.
+
+The world frame (``world``, z up):
+
+* cranes, two_mass, elastic_arm: the frame of MODELS.md as it is (x, y horizontal, z up).
+  The elastic arm moves in the world x-z plane: its plane's x is world x, its plane's y
+  (up, against gravity) is world z.
+* ship and aircraft (NED earth axes x north, y east, z down in MODELS.md): ENU, as REP-103
+  has it for world-fixed frames: world = (east, north, up) = (y, x, -z) of NED. A body's
+  orientation in the world is ``NED_TO_WORLD @ R(phi, theta, psi)`` with ``R`` the
+  3-2-1 rotation body (forward-right-down) -> NED of the aircraft model (``Rz(psi)`` for
+  the ship); ``NED_TO_WORLD`` is a proper rotation (det +1).
+
+Where the model places something (payload, suspension point, link ends, output point P,
+CG), the part is exactly there: the formulas are those of MODELS.md, written again in
+numpy (the tests compare them with ``Problem.Phi``). Everything else (rails, mast, hull
+outline, airframe) is a sketch with sizes picked here (module constants), scaled by the
+parameters where the model has a size (link lengths, ship L and B, span and chord).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+
+RGBA = tuple[float, float, float, float]
+KINDS = ('sphere', 'box', 'cylinder', 'line', 'points')
+
+# colours (r, g, b, a in 0..1)
+STEEL = (0.50, 0.54, 0.60, 1.0)      # fixed structure
+YELLOW = (0.95, 0.72, 0.10, 1.0)     # moving structure (girder, jib)
+ORANGE = (0.90, 0.40, 0.10, 1.0)     # trolleys, motors
+ROPE = (0.10, 0.10, 0.10, 1.0)
+PAYLOAD = (0.15, 0.35, 0.80, 1.0)
+OUTPUT = (0.85, 0.10, 0.10, 1.0)     # the output point (ship P)
+PATH = (0.10, 0.65, 0.25, 0.9)       # the desired path
+LINK = (0.25, 0.45, 0.75, 1.0)
+HULL = (0.20, 0.25, 0.35, 1.0)
+WHITE = (0.92, 0.92, 0.92, 1.0)
+
+G = 9.81                    # m/s^2 (MODELS.md)
+PATH_WIDTH = 0.02           # line width of the desired path, as a share of the machine size
+NED_TO_WORLD = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+
+# overhead crane sketch [m]: rails along x beyond the motion, girder along y between them
+CRANE_MARGIN = 0.8          # structure beyond the motion's bounds
+RAIL_SECTION = 0.12
+GIRDER_SECTION = 0.2
+TROLLEY_SIZE = (0.45, 0.35, 0.25)
+PAYLOAD_DIAMETER = 0.35
+ROPE_WIDTH = 0.03
+COLUMN_DIAMETER = 0.15
+# rotary crane sketch [m]
+MAST_DIAMETER = 0.35
+MAST_TOP = 1.0              # mast above the jib (height 0)
+JIB_SECTION = 0.25
+COUNTER_JIB = 1.5
+# elastic arm sketch, as shares of the longest link
+LINK_DIAMETER = 0.06
+MOTOR_DIAMETER = 0.16
+MOTOR_LENGTH = 0.12
+POINTER_LENGTH = 0.2        # the rotor's pointer: shows theta_i beside the link's q_i
+# two_mass sketch [m]
+MASS_SIZE = 0.16
+SPRING_COILS = 8
+SPRING_AMPLITUDE = 0.04
+# ship sketch, shares of L (x, forward) and B (y, starboard): one side, stern to bow
+HULL_SIDE = ((-0.50, 0.40), (-0.42, 0.50), (0.15, 0.50), (0.32, 0.42), (0.44, 0.24),
+             (0.50, 0.0))
+BRIDGE = (-0.30, 0.12, 0.70, 0.25)   # x centre, length /L, width /B, height /L
+# airframe sketch (body axes forward-right-down), shares of the span b and chord c
+FUSELAGE_LENGTH = 0.8       # /b
+FUSELAGE_DIAMETER = 0.11    # /b
+NOSE = 0.42                 # nose ahead of the CG /fuselage length (tail at NOSE - 1)
+TAIL_SPAN = 0.34            # /b
+FIN_HEIGHT = 0.16           # /b
+
+
+@dataclass(frozen=True, eq=False)
+class Part:
+    """One thing drawn, in the world frame.
+
+    ``center`` (3,) and ``rotation`` (3, 3, columns: the part's own axes in the world) place
+    solids; ``size`` (3,) is the full extent along the part's axes (a sphere's diameter
+    three times; a cylinder's diameter, diameter, length along its own z). ``points`` (k, 3):
+    a line strip's vertices, a point list's points, a cylinder's axis ends, else the centre.
+    For 'line' ``size[0]`` is the line width, for 'points' the points' diameter.
+    """
+    name: str
+    kind: str
+    center: np.ndarray
+    rotation: np.ndarray
+    size: np.ndarray
+    points: np.ndarray
+    color: RGBA
+
+    def outline(self) -> np.ndarray:
+        """Points (k, 3) whose convex hull is the part (a sphere: its 6 extreme points)."""
+        if self.kind in ('line', 'points'):
+            return self.points
+        half = self.size / 2
+        if self.kind == 'sphere':
+            offsets = np.vstack([np.diag(half), -np.diag(half)])
+        elif self.kind == 'box':
+            signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+            offsets = signs * half
+        else:   # cylinder: two circles of 16 points
+            a = np.linspace(0, 2 * np.pi, 16, endpoint=False)
+            ring = np.column_stack([half[0] * np.cos(a), half[1] * np.sin(a)])
+            offsets = np.vstack([np.column_stack([ring, np.full(16, -half[2])]),
+                                 np.column_stack([ring, np.full(16, half[2])])])
+        return self.center + offsets @ self.rotation.T
+
+
+# --- part constructors ---------------------------------------------------------------------
+
+def _v(x: Any) -> np.ndarray:
+    return np.asarray(x, dtype=float).reshape(3)
+
+
+def sphere(name: str, center: Any, diameter: float, color: RGBA) -> Part:
+    c = _v(center)
+    return Part(name, 'sphere', c, np.eye(3), np.full(3, float(diameter)), c[None], color)
+
+
+def box(name: str, center: Any, size: Sequence[float], color: RGBA,
+        rotation: Any = None) -> Part:
+    c = _v(center)
+    R = np.eye(3) if rotation is None else np.asarray(rotation, dtype=float)
+    return Part(name, 'box', c, R, np.asarray(size, dtype=float), c[None], color)
+
+
+def cylinder(name: str, p0: Any, p1: Any, diameter: float, color: RGBA) -> Part:
+    """A cylinder whose axis runs from ``p0`` to ``p1``."""
+    a, b = _v(p0), _v(p1)
+    axis = b - a
+    length = float(np.linalg.norm(axis))
+    R = frame_along(axis / length if length > 0 else np.array([0.0, 0.0, 1.0]))
+    return Part(name, 'cylinder', (a + b) / 2, R, np.array([diameter, diameter, length]),
+                np.vstack([a, b]), color)
+
+
+def line(name: str, points: Any, width: float, color: RGBA) -> Part:
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    return Part(name, 'line', np.zeros(3), np.eye(3), np.array([float(width), 0.0, 0.0]),
+                pts, color)
+
+
+def frame_along(z: np.ndarray) -> np.ndarray:
+    """A rotation whose third column is the unit vector ``z``."""
+    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(helper, z)
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(z, x), z])
+
+
+def quaternion(R: np.ndarray) -> tuple[float, float, float, float]:
+    """The unit quaternion (x, y, z, w) of a rotation matrix (Shepperd's method)."""
+    R = np.asarray(R, dtype=float)
+    tr = np.trace(R)
+    if tr > 0:
+        s = 2.0 * math.sqrt(1.0 + tr)
+        w, x, y, z = (s / 4, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s,
+                      (R[1, 0] - R[0, 1]) / s)
+    elif R[0, 0] >= R[1, 1] and R[0, 0] >= R[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
+        w, x, y, z = ((R[2, 1] - R[1, 2]) / s, s / 4, (R[0, 1] + R[1, 0]) / s,
+                      (R[0, 2] + R[2, 0]) / s)
+    elif R[1, 1] >= R[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
+        w, x, y, z = ((R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, s / 4,
+                      (R[1, 2] + R[2, 1]) / s)
+    else:
+        s = 2.0 * math.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
+        w, x, y, z = ((R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s,
+                      (R[1, 2] + R[2, 1]) / s, s / 4)
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    return (x / n, y / n, z / n, w / n)
+
+
+def rot_z(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def ned_rotation(phi: float, theta: float, psi: float) -> np.ndarray:
+    """R = Rz(psi) Ry(theta) Rx(phi): body (forward-right-down) -> NED (aircraft model)."""
+    cf, sf, ct, st, cp, sp = (math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta),
+                              math.cos(psi), math.sin(psi))
+    return np.array([[ct * cp, sf * st * cp - cf * sp, cf * st * cp + sf * sp],
+                     [ct * sp, sf * st * sp + cf * cp, cf * st * sp - sf * cp],
+                     [-st, sf * ct, cf * ct]])
+
+
+def ned_to_world(p: Any) -> np.ndarray:
+    """NED coordinates (..., 3) -> world (ENU)."""
+    return np.asarray(p, dtype=float) @ NED_TO_WORLD.T
+
+
+# --- the systems ---------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Sketch:
+    """How one system is drawn: its parts, the world point of its outputs, the 2-D view."""
+    parts: Callable[['Context', np.ndarray], list[Part]]
+    outputs: Callable[['Context', np.ndarray], np.ndarray]   # y (N, m) -> world (N, 3)
+    view: str                                               # '3d', 'xz' or 'xy'
+    size: Callable[[Mapping[str, Any]], float]              # a typical size [m]
+    phi: Callable[['Context', np.ndarray], np.ndarray]      # q (n,) -> outputs (m,)
+
+
+@dataclass(frozen=True)
+class Context:
+    """What a sketch gets besides q: parameter values, the motion's bounds, the scale."""
+    p: Mapping[str, Any]
+    bounds: np.ndarray          # (2, 3): min and max corner of the motion in the world
+    scale: float
+
+
+# overhead crane
+
+def overhead_payload(q: np.ndarray) -> np.ndarray:
+    s1, s2, l, th1, th2 = q[:5]
+    return np.array([s1 + l * math.sin(th1) * math.cos(th2), s2 + l * math.sin(th2),
+                     -l * math.cos(th1) * math.cos(th2)])
+
+
+def _overhead(c: Context, q: np.ndarray) -> list[Part]:
+    s1, s2 = float(q[0]), float(q[1])
+    lo, hi = c.bounds
+    x0, x1 = min(lo[0], s1) - CRANE_MARGIN, max(hi[0], s1) + CRANE_MARGIN
+    y0, y1 = min(lo[1], s2) - CRANE_MARGIN, max(hi[1], s2) + CRANE_MARGIN
+    ground = min(lo[2], -1.0) - 0.5
+    xm, ym = (x0 + x1) / 2, (y0 + y1) / 2
+    parts = [box(f'rail_{k}', [xm, y, RAIL_SECTION / 2], [x1 - x0, RAIL_SECTION, RAIL_SECTION],
+                 STEEL) for k, y in enumerate((y0, y1))]
+    parts += [cylinder(f'column_{k}', [x, y, ground], [x, y, 0.0], COLUMN_DIAMETER, STEEL)
+              for k, (x, y) in enumerate(((x0, y0), (x1, y0), (x0, y1), (x1, y1)))]
+    parts.append(box('girder', [s1, ym, GIRDER_SECTION / 2 + RAIL_SECTION],
+                     [GIRDER_SECTION, y1 - y0, GIRDER_SECTION], YELLOW))
+    susp = np.array([s1, s2, 0.0])
+    parts.append(box('trolley', susp + [0, 0, TROLLEY_SIZE[2] / 2], TROLLEY_SIZE, ORANGE))
+    r = overhead_payload(q)
+    parts.append(line('rope', [susp, r], ROPE_WIDTH, ROPE))
+    parts.append(sphere('payload', r, PAYLOAD_DIAMETER, PAYLOAD))
+    return parts
+
+
+def _payload_outputs(c: Context, y: np.ndarray) -> np.ndarray:
+    return np.asarray(y, dtype=float)[:, :3]
+
+
+# rotary crane
+
+def rotary_frame(phi: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return (np.array([math.cos(phi), math.sin(phi), 0.0]),
+            np.array([-math.sin(phi), math.cos(phi), 0.0]), np.array([0.0, 0.0, 1.0]))
+
+
+def rotary_suspension(q: np.ndarray) -> np.ndarray:
+    return float(q[1]) * rotary_frame(float(q[0]))[0]
+
+
+def rotary_payload(q: np.ndarray) -> np.ndarray:
+    phi, s, l, th1, th2 = (float(x) for x in q[:5])
+    e_r, e_t, e_z = rotary_frame(phi)
+    return s * e_r + l * (math.sin(th1) * math.cos(th2) * e_r + math.sin(th2) * e_t
+                          - math.cos(th1) * math.cos(th2) * e_z)
+
+
+def _rotary(c: Context, q: np.ndarray) -> list[Part]:
+    phi, s = float(q[0]), float(q[1])
+    lo, hi = c.bounds
+    reach = max(np.hypot(lo[0], lo[1]), np.hypot(hi[0], hi[1]), np.hypot(lo[0], hi[1]),
+                np.hypot(hi[0], lo[1]), s) + CRANE_MARGIN
+    ground = min(lo[2], -1.0) - 0.5
+    e_r, e_t, _ = rotary_frame(phi)
+    R = np.column_stack([e_r, e_t, [0.0, 0.0, 1.0]])
+    parts = [cylinder('mast', [0, 0, ground], [0, 0, MAST_TOP], MAST_DIAMETER, STEEL)]
+    jib_lo = -COUNTER_JIB
+    parts.append(box('jib', ((reach + jib_lo) / 2) * e_r + [0, 0, JIB_SECTION / 2],
+                     [reach - jib_lo, JIB_SECTION, JIB_SECTION], YELLOW, R))
+    parts.append(box('counterweight', (jib_lo + 0.3) * e_r + [0, 0, -0.1],
+                     [0.6, 0.6, 0.6], STEEL, R))
+    susp = rotary_suspension(q)
+    parts.append(box('trolley', susp + [0, 0, TROLLEY_SIZE[2] / 2], TROLLEY_SIZE, ORANGE, R))
+    r = rotary_payload(q)
+    parts.append(line('rope', [susp, r], ROPE_WIDTH, ROPE))
+    parts.append(sphere('payload', r, PAYLOAD_DIAMETER, PAYLOAD))
+    return parts
+
+
+# elastic arm: plane (x, y) -> world (x, 0, y)
+
+def _plane(x: float, y: float) -> np.ndarray:
+    return np.array([x, 0.0, y])
+
+
+def one_link_length(p: Mapping[str, Any]) -> float:
+    """The drawn length of the single link: the uniform rod with the model's I and MgL
+    (I = m L^2 / 3, MgL = m g L / 2, so L = 3 I g / (2 MgL))."""
+    return 3.0 * float(p["I"]) * G / (2.0 * float(p["MgL"]))
+
+
+def arm_joints(q: np.ndarray, p: Mapping[str, Any]) -> np.ndarray:
+    """Joint and tip positions (N + 1, 3) in the world from the link angles (the first N
+    values of q, or the outputs); the last row is the arm's tip."""
+    if 'l' not in p:    # links = 1: q1 = 0 hangs down
+        L = one_link_length(p)
+        return np.array([_plane(0, 0), _plane(L * math.sin(q[0]), -L * math.cos(q[0]))])
+    l1, l2 = (float(x) for x in p['l'])
+    a1, a12 = float(q[0]), float(q[0] + q[1])
+    j1 = _plane(l1 * math.cos(a1), l1 * math.sin(a1))
+    return np.array([_plane(0, 0), j1, j1 + _plane(l2 * math.cos(a12), l2 * math.sin(a12))])
+
+
+def _pointer(angle: float, hanging: bool) -> np.ndarray:
+    return _plane(math.sin(angle), -math.cos(angle)) if hanging else \
+        _plane(math.cos(angle), math.sin(angle))
+
+
+def _arm(c: Context, q: np.ndarray) -> list[Part]:
+    p = c.p
+    joints = arm_joints(q, p)
+    links = len(joints) - 1
+    hanging = links == 1
+    size = _arm_size(p)
+    parts = [box('base', [0, 0, -size * MOTOR_DIAMETER], [size * MOTOR_DIAMETER * 1.5,
+             size * MOTOR_LENGTH * 1.5, size * MOTOR_DIAMETER * 0.6], STEEL)]
+    side = np.array([0.0, size * MOTOR_LENGTH / 2, 0.0])
+    for i in range(links):
+        parts.append(cylinder(f'link_{i + 1}', joints[i], joints[i + 1], size * LINK_DIAMETER,
+                              LINK))
+    for i in range(links):
+        # motor i sits at joint i; its rotor angle theta_i counts like q_i (relative to link
+        # i - 1 for the second joint)
+        base_angle = float(q[0]) if i == 1 else 0.0
+        theta = float(q[links + i])
+        parts.append(cylinder(f'motor_{i + 1}', joints[i] - side, joints[i] + side,
+                              size * MOTOR_DIAMETER, ORANGE))
+        tip = joints[i] - 1.05 * side + size * POINTER_LENGTH * _pointer(base_angle + theta,
+                                                                         hanging)
+        parts.append(line(f'rotor_{i + 1}', [joints[i] - 1.05 * side, tip],
+                          size * LINK_DIAMETER / 3, WHITE))
+    parts.append(sphere('tip', joints[-1], size * LINK_DIAMETER * 1.6, PAYLOAD))
+    return parts
+
+
+def _arm_size(p: Mapping[str, Any]) -> float:
+    return max(float(x) for x in p['l']) if 'l' in p else one_link_length(p)
+
+
+def _arm_outputs(c: Context, y: np.ndarray) -> np.ndarray:
+    """Link angles (N, links) -> the tip (N, 3); the rotor angles do not matter here."""
+    return np.array([arm_joints(row, c.p)[-1] for row in np.asarray(y, dtype=float)])
+
+
+# two masses
+
+def _two_mass(c: Context, q: np.ndarray) -> list[Part]:
+    x1, x2 = float(q[0]), float(q[1])
+    h = MASS_SIZE
+    lo, hi = c.bounds
+    g0, g1 = min(lo[0], x1, x2) - 2 * h, max(hi[0], x1, x2) + 2 * h
+    parts = [line('ground', [[g0, 0, -h / 2], [g1, 0, -h / 2]], h / 8, STEEL)]
+    a, b = x1 + h / 2, x2 - h / 2
+    k = np.arange(2 * SPRING_COILS + 1)
+    xs = np.concatenate([[a], a + (b - a) * (k + 0.5) / (2 * SPRING_COILS + 1), [b]])
+    zs = np.concatenate([[0.0], SPRING_AMPLITUDE * (-1.0) ** k, [0.0]])
+    parts.append(line('spring', np.column_stack([xs, np.zeros_like(xs), zs]), h / 10, ROPE))
+    parts.append(box('mass_1', [x1, 0, 0], [h, h, h], ORANGE))
+    parts.append(box('mass_2', [x2, 0, 0], [h, h, h], PAYLOAD))
+    return parts
+
+
+def _two_mass_outputs(c: Context, y: np.ndarray) -> np.ndarray:
+    y = np.asarray(y, dtype=float)
+    return np.column_stack([y[:, 0], np.zeros(len(y)), np.zeros(len(y))])
+
+
+# ship: body (x forward, y starboard) -> NED (rotation psi) -> world (ENU)
+
+def ship_point(q: np.ndarray, p: Mapping[str, Any]) -> np.ndarray:
+    """The output point P in NED (x north, y east, z = 0)."""
+    x, y, psi = (float(v) for v in q[:3])
+    return np.array([x + p['x_P'] * math.cos(psi), y + p['x_P'] * math.sin(psi), 0.0])
+
+
+def _ship(c: Context, q: np.ndarray) -> list[Part]:
+    p = c.p
+    L, B = float(p['L']), float(p['B'])
+    P = ship_point(q, p)
+    R = rot_z(float(q[2]))
+    s = c.scale
+
+    # drawn s times its size about P (the point that follows the path)
+    def world(xb: float, yb: float, zb: float = 0.0) -> np.ndarray:
+        body = np.array([xb, yb, zb])
+        return ned_to_world(P + s * (R @ (body - [p['x_P'], 0.0, 0.0])))
+    side = [(fx * L, fy * B) for fx, fy in HULL_SIDE]
+    outline = side + [(x, -y) for x, y in reversed(side[:-1])] + [side[0]]
+    parts = [line('hull', [world(x, y) for x, y in outline], s * 0.01 * L, HULL)]
+    parts.append(line('centre_line', [world(-0.5 * L, 0), world(0.5 * L, 0)], s * 0.004 * L,
+                      STEEL))
+    bx, bl, bw, bh = BRIDGE
+    parts.append(box('bridge', world(bx * L, 0, -bh * L / 2), [s * bl * L, s * bw * B,
+                     s * bh * L], STEEL, NED_TO_WORLD @ R))
+    parts.append(sphere('cg', world(0, 0), s * 0.04 * L, WHITE))
+    parts.append(sphere('output_point', ned_to_world(P), s * 0.06 * L, OUTPUT))
+    return parts
+
+
+def _ship_outputs(c: Context, y: np.ndarray) -> np.ndarray:
+    y = np.asarray(y, dtype=float)
+    return ned_to_world(np.column_stack([y[:, 0], y[:, 1], np.zeros(len(y))]))
+
+
+# aircraft: body (forward-right-down) -> NED -> world (ENU)
+
+def _aircraft(c: Context, q: np.ndarray) -> list[Part]:
+    p, s = c.p, c.scale
+    b, ch = float(p['b']), float(p['c'])
+    pos = np.array([float(v) for v in q[:3]])
+    R = ned_rotation(float(q[3]), float(q[4]), float(q[5]))
+    W = NED_TO_WORLD @ R
+
+    def world(xb: float, yb: float, zb: float) -> np.ndarray:
+        return ned_to_world(pos + s * (R @ np.array([xb, yb, zb])))
+    Lf = FUSELAGE_LENGTH * b
+    tail = (NOSE - 1.0) * Lf
+    parts = [cylinder('fuselage', world(tail, 0, 0), world(NOSE * Lf, 0, 0),
+                      s * FUSELAGE_DIAMETER * b, WHITE)]
+    parts.append(box('wing', world(0.05 * Lf, 0, 0.2 * FUSELAGE_DIAMETER * b),
+                     [s * ch, s * b, s * 0.12 * ch], LINK, W))
+    parts.append(box('tailplane', world(tail + 0.35 * ch, 0, 0),
+                     [s * 0.6 * ch, s * TAIL_SPAN * b, s * 0.08 * ch], LINK, W))
+    parts.append(box('fin', world(tail + 0.4 * ch, 0, -FIN_HEIGHT * b / 2),
+                     [s * 0.7 * ch, s * 0.06 * ch, s * FIN_HEIGHT * b], OUTPUT, W))
+    parts.append(sphere('cg', ned_to_world(pos), s * 0.05 * b, PAYLOAD))
+    return parts
+
+
+def _aircraft_outputs(c: Context, y: np.ndarray) -> np.ndarray:
+    return ned_to_world(np.asarray(y, dtype=float)[:, :3])
+
+
+def _arm_phi(c: Context, q: np.ndarray) -> np.ndarray:
+    return np.asarray(q[:len(q) // 2], dtype=float)
+
+
+SKETCHES: dict[str, Sketch] = {
+    'overhead_crane': Sketch(_overhead, _payload_outputs, '3d', lambda p: 4.0,
+                             lambda c, q: overhead_payload(q)),
+    'rotary_crane': Sketch(_rotary, _payload_outputs, '3d', lambda p: 4.0,
+                           lambda c, q: rotary_payload(q)),
+    'elastic_arm': Sketch(_arm, _arm_outputs, 'xz', _arm_size, _arm_phi),
+    'two_mass': Sketch(_two_mass, _two_mass_outputs, 'xz', lambda p: 1.0,
+                       lambda c, q: np.array([float(q[1])])),
+    'ship': Sketch(_ship, _ship_outputs, 'xy', lambda p: float(p['L']),
+                   lambda c, q: ship_point(q, c.p)[:2]),
+    'aircraft': Sketch(_aircraft, _aircraft_outputs, '3d', lambda p: float(p['b']),
+                       lambda c, q: np.asarray(q[:4], dtype=float)),
+}
+# the motion's bounds when nobody gives them [m] (min corner, max corner)
+DEFAULT_BOUNDS = {
+    'overhead_crane': ((-1.0, -1.0, -5.0), (4.0, 3.0, 0.0)),
+    'rotary_crane': ((-5.0, -5.0, -5.0), (5.0, 5.0, 0.0)),
+    'two_mass': ((-0.5, 0.0, 0.0), (1.5, 0.0, 0.0)),
+}
+
+
+class Machine:
+    """The drawing of one system: ``parts(q)`` in a fixed order, ``output_points(y)``.
+
+    ``model``: a built-in model (``ul_inverse.core.models``); a model file's system gets
+    a generic drawing (its first three outputs as a point). ``params``: parameter
+    overrides or the complete values (``Problem.params``); missing ones take the defaults.
+    ``bounds`` (2, 3): the world box the motion covers (rails, jib, ground are sized to
+    cover it; default: a box of the usual demo moves). ``scale``: the ship and the aircraft
+    are drawn this many times their size about their output point (for animations of
+    paths that are long against the body); 1 for markers.
+    """
+
+    def __init__(self, model: Any, params: Mapping[str, Any] | None = None, *,
+                 bounds: Any = None, scale: float = 1.0) -> None:
+        if not (isinstance(scale, (int, float)) and scale > 0 and math.isfinite(scale)):
+            raise ValueError(f'Machine: scale must be a positive number, got {scale!r}')
+        self.model = model
+        self.system = str(model.name)
+        self.params = dict(model.parameter_values(dict(params or {}), where='viz'))
+        self.sketch = SKETCHES.get(self.system) or _generic_sketch(model, self.params)
+        if bounds is None:
+            bounds = DEFAULT_BOUNDS.get(self.system, ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0)))
+        b = np.asarray(bounds, dtype=float)
+        if b.shape != (2, 3):
+            raise ValueError(f'Machine: bounds must have shape (2, 3), got {b.shape}')
+        self.context = Context(self.params, b, float(scale))
+        self._names: tuple[str, ...] | None = None
+
+    @property
+    def view(self) -> str:
+        """'3d', or the world plane of a planar machine: 'xz' (side view), 'xy' (top view)."""
+        return self.sketch.view
+
+    @property
+    def size(self) -> float:
+        """A typical size of the machine [m] (link length, crane height, ship length)."""
+        return float(self.sketch.size(self.params))
+
+    def parts(self, q: Any, desired_path: Any = None) -> tuple[Part, ...]:
+        """The parts at coordinates ``q`` (n,), then ``desired_path``: desired outputs
+        (N, m), drawn as the line strip of their world points (no path, or one point:
+        a strip of length zero at the current output point, so the set of parts stays)."""
+        q = np.asarray(q, dtype=float).ravel()
+        if q.shape != (self.model.n,):
+            raise ValueError(f'Machine.parts: q must have {self.model.n} values '
+                             f'({", ".join(self.model.q_names)}), got shape {q.shape}')
+        parts = self.sketch.parts(self.context, q)
+        parts.append(line('desired_path', self._path(q, desired_path),
+                          PATH_WIDTH * self.size * self.context.scale / 2, PATH))
+        names = tuple(p.name for p in parts)
+        if self._names is None:
+            self._names = names
+        elif names != self._names:   # a sketch must not depend on q for its part list
+            raise RuntimeError(f'viz: the parts of {self.system} changed: {names}')
+        return tuple(parts)
+
+    def output_points(self, y: Any) -> np.ndarray:
+        """Outputs (N, m) (or (m,)) -> their world points (N, 3) (the payload, the arm's
+        tip, P, the CG)."""
+        y = np.atleast_2d(np.asarray(y, dtype=float))
+        if y.shape[1] != len(self.model.output_names):
+            raise ValueError(f'Machine.output_points: outputs must have '
+                             f'{len(self.model.output_names)} columns '
+                             f'({", ".join(self.model.output_names)}), got {y.shape}')
+        return self.sketch.outputs(self.context, y)
+
+    def outputs(self, q: Any) -> np.ndarray:
+        """The outputs Phi(q) (m,), from the formulas of MODELS.md (numpy)."""
+        return np.asarray(self.sketch.phi(self.context, np.asarray(q, dtype=float).ravel()),
+                          dtype=float)
+
+    def _path(self, q: np.ndarray, desired_path: Any) -> np.ndarray:
+        if desired_path is not None:
+            pts = self.output_points(desired_path) if len(np.atleast_2d(desired_path)) else \
+                np.zeros((0, 3))
+            if len(pts) >= 2:
+                return pts
+        here = self.output_points(self.outputs(q))[0]
+        return np.vstack([here, here])
+
+
+def _generic_sketch(model: Any, params: Mapping[str, Any]) -> Sketch:
+    """A model file's system: its outputs' first three values (zeros past m) as a point."""
+    import casadi as ca
+    sym, pvec = model.symbols()
+    f = ca.Function('Phi', [sym.q, pvec], [model.equations(sym).Phi])
+    pv = model.parameter_vector(params)
+
+    def phi(c: Context, q: np.ndarray) -> np.ndarray:
+        return np.asarray(f(q, pv), dtype=float).ravel()
+
+    def outputs(c: Context, y: np.ndarray) -> np.ndarray:
+        pts = np.zeros((len(y), 3))
+        k = min(3, y.shape[1])
+        pts[:, :k] = y[:, :k]
+        return pts
+
+    def parts(c: Context, q: np.ndarray) -> list[Part]:
+        return [sphere('output', outputs(c, phi(c, q)[None])[0], 0.1, PAYLOAD)]
+
+    return Sketch(parts, outputs, '3d', lambda p: 1.0, phi)
