@@ -8,3 +8,15 @@
     m: 100.0     # kg, payload (point mass)
     J_w: 0.1     # kg m^2, drum inertia
     rho: 0.1     # m, drum radius (Mw / rho pulls the rope in)
+# Node settings (ul-inverse feedforward / plant; analyze and solve ignore them). The plant's
+# feedback gains are in config/gains.yaml.
+feedforward:
+  ros__parameters:
+    dt: 0.001            # s, solver step
+    horizon: 2.0         # s, receding window
+    replan_period: 0.1   # s, between windows
+    publish_rate: 200.0  # Hz, control and predicted_state (wall clock; sim time: each tick)
+    method: bdf4
+plant:
+  ros__parameters:
+    rate: 1000.0         # Hz, RK4 integration

@@ -1,52 +1,377 @@
-"""ul-inverse demo [SYSTEM]: the main job.
+"""ul-inverse demo [SYSTEM]: the whole loop on this machine, over DDS, ending by itself.
 
-Offline for now: the inverse simulation of the shipped example of SYSTEM (default
-two_mass), written as CSV and PNG under bags/, with a summary on stdout.
+Starts the feedforward, the plant (its own parameters, with a model mismatch, and an
+initial offset) and the recorder as separate processes in a private ROS domain on
+localhost, under simulated time (the plant's lockstep clock), sends one goal, waits for
+the plant to finish, stops everything, and leaves bags/<SYSTEM>-<time>.mcap with a PNG
+beside it (outputs desired vs actual, inputs feedforward vs applied, the states). Prints a
+summary: tracking error, solve time per window, CPU per process.
+
+Also the toolbox of the loop tests: ``run_loop`` (a run as data) and ``read_run`` (a bag
+as arrays).
 """
 from __future__ import annotations
 
 import argparse
+import math
+import sys
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
-from .core.models import SYSTEMS
+DEFAULT_SYSTEM = 'overhead_crane'
+FALLBACK_SYSTEM = 'two_mass'
+SETTLE_AFTER = 2.0          # s simulated after the goal's end
+GOAL_AT = 0.5               # s, the demo goal's start (header.stamp, simulated time)
+TRACK_FROM = 2.0            # s, tracking error counted from here (the offset decays first)
+START_TIMEOUT = 60.0        # s wall for the processes to come up
+# the recorder must have subscribed to these before the clock starts
+RECORDED_FIRST = ('/control', '/predicted_state', '/plan', '/control_plan',
+                  '/feedforward/status', '/joint_states', '/outputs', '/applied_control',
+                  '/clock')
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """What a demo run does: the goal, the plant's mismatch and initial offset."""
+    system: str
+    to: tuple[float, ...] | None = None          # rest-to-rest target
+    duration: float = 5.0
+    file: str | None = None                     # or a trajectory file
+    plant_params: dict = field(default_factory=dict)
+    initial_offset: tuple[float, ...] = ()
+    links: int | None = None
+    note: str = ''
+
+
+def scenario(system: str, links: int | None = None) -> Scenario:
+    """The demo scenario of a system (a +10 % mismatch in one parameter, a 0.1 offset)."""
+    if system == 'overhead_crane':
+        return Scenario(system, to=(2.0, 1.0, -3.0), duration=6.0,
+                        plant_params={'m': 110.0}, initial_offset=(0.1, 0.0, 0.0),
+                        note='payload mass +10 %, payload 0.1 m off in x at start')
+    if system == 'two_mass':
+        return Scenario(system, to=(1.0,), duration=3.0, plant_params={'m2': 1.1},
+                        initial_offset=(0.1,), note='m2 +10 %, output 0.1 m off at start')
+    if system == 'elastic_arm' and links == 1:
+        return Scenario(system, to=(1.0,), duration=3.0, plant_params={'MgL': 11.0},
+                        initial_offset=(0.1,), links=1,
+                        note='MgL +10 %, link 0.1 rad off at start')
+    if system == 'elastic_arm':
+        return Scenario(system, to=(0.8, -0.5), duration=3.0,
+                        plant_params={'m': [1.1, 1.1]}, initial_offset=(0.1, 0.0), links=2,
+                        note='link masses +10 %, link 1 0.1 rad off at start')
+    from .paths import example_trajectory
+    example = example_trajectory(system)
+    if example is None:
+        raise ValueError(f'no demo scenario for {system!r} (and no config/{system}_example.csv)')
+    return Scenario(system, file=str(example), note='the shipped example, no mismatch')
+
+
+# --- reading a run back --------------------------------------------------------------------
+
+@dataclass
+class Series:
+    t: np.ndarray                       # s (stamps)
+    values: dict[str, np.ndarray]       # field -> (N, k)
+
+
+def _decoder():
+    """CDR bytes -> message (rosbags' typestore: no ROS needed)."""
+    from rosbags.typesys import Stores, get_typestore
+    store = get_typestore(Stores.ROS2_JAZZY)
+    return lambda data, msgtype: store.deserialize_cdr(data, msgtype)
+
+
+def _stamp(msg) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+def read_run(bag: str | Path, model) -> dict[str, Any]:
+    """The loop's topics of a bag as arrays in the model's name order, by stamp."""
+    from .bag.reader import BagReader
+    decode = _decoder()
+    wanted = {'/control': ('u', 'effort'), '/applied_control': ('u', 'effort'),
+              '/predicted_state': ('q', 'position', 'velocity'),
+              '/joint_states': ('q', 'position', 'velocity'), '/outputs': ('y', 'position')}
+    names = {'u': list(model.u_names), 'q': list(model.q_names), 'y': list(model.output_names)}
+    rows: dict[str, list] = {k: [] for k in wanted}
+    status: list[dict[str, str]] = []
+    goals: list[Any] = []
+    with BagReader(bag) as reader:
+        for m in reader.messages():
+            if m.topic in wanted:
+                msg = decode(m.data, m.type)
+                kind, *fields_ = wanted[m.topic]
+                idx = [list(msg.name).index(n) for n in names[kind]]
+                rows[m.topic].append([_stamp(msg)] + [np.asarray(getattr(msg, f))[idx]
+                                                      for f in fields_])
+            elif m.topic == '/feedforward/status':
+                msg = decode(m.data, m.type)
+                if msg.status:
+                    status.append({kv.key: kv.value for kv in msg.status[0].values})
+            elif m.topic == '/desired_outputs':
+                goals.append(decode(m.data, m.type))
+    out: dict[str, Any] = {'status': status, 'goals': goals}
+    for topic, (kind, *fields_) in wanted.items():
+        data = sorted(rows[topic], key=lambda r: r[0])
+        t = np.array([r[0] for r in data])
+        width = len(names[kind])
+        vals = {f: np.array([r[1 + i] for r in data], dtype=float).reshape(len(data), width)
+                for i, f in enumerate(fields_)}
+        out[topic.strip('/')] = Series(t, vals)
+    return out
+
+
+def tracking(problem, run: dict[str, Any], t_from: float) -> dict[str, float]:
+    """Measured outputs vs Phi(q_d) at the same stamps, from t_from on."""
+    pred, outs = run['predicted_state'], run['outputs']
+    common, i_p, i_o = np.intersect1d(np.round(pred.t, 6), np.round(outs.t, 6),
+                                      return_indices=True)
+    if not len(common):
+        raise ValueError('no common stamps between predicted_state and outputs')
+    y_d = np.array([problem.Phi(q) for q in pred.values['position'][i_p]])
+    y = outs.values['position'][i_o]
+    err = np.linalg.norm(y - y_d, axis=1)
+    sel = common >= t_from
+    return {'rms': float(np.sqrt(np.mean(err[sel] ** 2))) if sel.any() else math.nan,
+            'max': float(err[sel].max()) if sel.any() else math.nan,
+            'final': float(err[-1]), 'samples': int(sel.sum()), 't': common, 'err': err,
+            'y': y, 'y_d': y_d}
+
+
+def plot_run(path: str | Path, model, problem, run: dict[str, Any], title: str) -> str:
+    """Three panels: outputs desired vs actual, inputs feedforward vs applied, states."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    tr = tracking(problem, run, 0.0)
+    fig, axes = plt.subplots(4, 1, figsize=(9, 12), sharex=True)
+    colors = plt.rcParams['axes.prop_cycle'].by_key()['color']
+    for j, name in enumerate(model.output_names):
+        c = colors[j % len(colors)]
+        axes[0].plot(tr['t'], tr['y_d'][:, j], '--', color=c, label=f'{name} desired')
+        axes[0].plot(tr['t'], tr['y'][:, j], '-', color=c, label=f'{name} actual')
+    axes[0].set_ylabel('outputs')
+    axes[1].semilogy(tr['t'], np.maximum(tr['err'], 1e-9), 'k-')
+    axes[1].set_ylabel('|y - y_d|')
+    ff, ap = run['control'], run['applied_control']
+    for j, name in enumerate(model.u_names):
+        c = colors[j % len(colors)]
+        axes[2].plot(ff.t, ff.values['effort'][:, j], '--', color=c, label=f'{name} feedforward')
+        axes[2].plot(ap.t, ap.values['effort'][:, j], '-', color=c, alpha=0.7,
+                     label=f'{name} applied')
+    axes[2].set_ylabel('inputs')
+    pr, js = run['predicted_state'], run['joint_states']
+    for j, name in enumerate(model.q_names):
+        c = colors[j % len(colors)]
+        axes[3].plot(pr.t, pr.values['position'][:, j], '--', color=c, label=f'{name} planned')
+        axes[3].plot(js.t, js.values['position'][:, j], '-', color=c, alpha=0.7,
+                     label=f'{name} plant')
+    axes[3].set_ylabel('coordinates')
+    axes[3].set_xlabel('t [s] (simulated)')
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        if ax is not axes[1]:
+            ax.legend(fontsize=7, loc='best', ncol=2)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return str(path)
+
+
+# --- running the loop ------------------------------------------------------------------
+
+@dataclass
+class RunResult:
+    bag: Path
+    wall: float                         # s, from the first process to the plant's end
+    cpu: dict[str, float | None]        # s per process, start-up included
+    cpu_per_sim_s: dict[str, float]     # CPU s per simulated s while the clock ran
+    logs: dict[str, str]
+    loop_dir: Path
+    sim_duration: float
+
+
+def run_loop(sc: Scenario, bag: Path, *, sim_duration: float | None = None,
+             ff_params: dict | None = None, plant_params: dict | None = None,
+             goal_at: float = GOAL_AT, early_goals: Sequence[list[str]] = (),
+             extra_goals: Sequence[tuple[float, list[str]]] = (),
+             log_dir: Path | None = None, timeout: float = 90.0) -> RunResult:
+    """One run: feedforward + plant (+ mismatch, offset) + recorder, the scenario's goal at
+    ``goal_at`` (simulated s), ``early_goals`` (goal command arguments, sent before the
+    clock starts) and ``extra_goals`` ((wall delay, goal arguments) once it runs); returns
+    when the plant has simulated ``sim_duration`` s and everything has stopped."""
+    from .loop import Loop, LoopError, ros_args
+    from .core.models import get_model
+    model = get_model(sc.system, {'links': sc.links} if sc.links else {})
+    goal_args = ['goal', sc.system, '--at', repr(goal_at), '--wait', '--timeout', '30']
+    if sc.links:
+        goal_args += ['--links', str(sc.links)]
+    if sc.to is not None:
+        goal_args += ['--to', *[repr(float(x)) for x in sc.to], '--duration', repr(sc.duration)]
+        goal_end = goal_at + sc.duration
+    else:
+        from .core.files import read_trajectory
+        data = read_trajectory(sc.file, model.output_names)
+        goal_args += ['--file', sc.file]
+        goal_end = goal_at + float(data.t[-1] - data.t[0])
+    if sim_duration is None:
+        sim_duration = goal_end + SETTLE_AFTER
+    common = {'system': sc.system}
+    if sc.links:
+        common['links'] = sc.links
+    ff = {**common, 'use_sim_time': True, **(ff_params or {})}
+    pl = {**common, 'sim_time': True, 'wait_for_goals': 1 + len(early_goals),
+          'duration': float(sim_duration),
+          **sc.plant_params, **(plant_params or {})}
+    if sc.initial_offset:
+        pl['initial_offset'] = [float(x) for x in sc.initial_offset]
+    if sc.file and 'start_outputs' not in ff:
+        from .core.files import read_trajectory
+        y0 = read_trajectory(sc.file, model.output_names).y[0]
+        ff['start_outputs'] = pl['start_outputs'] = [float(x) for x in y0]
+    bag = Path(bag)
+    bag.parent.mkdir(parents=True, exist_ok=True)
+    with Loop(log_dir) as loop:
+        try:
+            return _run(loop, sc, bag, goal_args, early_goals, extra_goals, ff, pl, timeout,
+                        sim_duration)
+        except LoopError as exc:
+            first, _, rest = str(exc).partition('\n')
+            raise LoopError(f'{first} (logs in {loop.log_dir})\n{rest}') from None
+
+
+def _run(loop, sc: Scenario, bag: Path, goal_args: list[str], early_goals, extra_goals,
+         ff: dict, pl: dict, timeout: float, sim_duration: float) -> 'RunResult':
+    """The processes of ``run_loop`` in ``loop``, in order; the run's result."""
+    from .loop import LoopError, ros_args
+    t_start = time.monotonic()
+    # the recorder on the wall clock: its graph polling runs on its node clock, which
+    # under use_sim_time stands still until the plant's clock runs
+    loop.start('recorder', ['record', '-o', str(bag)])
+    loop.start('feedforward', ['feedforward', *ros_args(ff)])
+    loop.start('plant', ['plant', *ros_args(pl)])
+    for name, text in (('feedforward', 'holding'), ('plant', 'start at outputs')):
+        if not loop.wait_for_log(name, text, START_TIMEOUT):
+            raise LoopError(f'{name} did not start; log:\n{loop.tail(name)}')
+    for topic in RECORDED_FIRST:
+        loop.wait_for_log('recorder', f'recording {topic} ', 10.0)
+    loop.start('goal', goal_args)
+    _accepted(loop, 'goal')
+    cpu_start = dict(loop.cpu)
+    for i, args in enumerate(early_goals):
+        name = f'goal{i + 2}'
+        loop.start(name, args)
+        _accepted(loop, name)
+    for i, (delay, args) in enumerate(extra_goals):
+        name = f'goal{i + 2 + len(early_goals)}'
+        time.sleep(delay)
+        loop.start(name, args)
+        _accepted(loop, name)
+    rc = loop.wait('plant', timeout)
+    wall = time.monotonic() - t_start
+    for name in [n for n in loop.procs if n.startswith('goal')]:
+        loop.wait(name, 30.0)
+    loop.stop('feedforward')
+    loop.stop('recorder', grace=10.0)
+    cpu = {name: loop.cpu.get(name) for name in ('feedforward', 'plant', 'recorder')}
+    cpu_run = {name: (loop.cpu[name] - cpu_start.get(name, 0.0)) / sim_duration
+               for name in cpu if name in loop.cpu}
+    logs = {name: loop.tail(name, 40) for name in loop.procs}
+    if rc != 0:
+        raise LoopError(f'the plant ended with {rc}:\n{logs["plant"]}')
+    return RunResult(bag=bag, wall=wall, cpu=cpu, cpu_per_sim_s=cpu_run, logs=logs,
+                     loop_dir=loop.log_dir, sim_duration=sim_duration)
+
+
+def _accepted(loop, name: str, timeout: float = 45.0) -> None:
+    """Until the goal process ``name`` reports its goal accepted (it stays on a little
+    longer for the recorder); LoopError if it is refused or ends without."""
+    from .loop import LoopError
+    if not loop.wait_for_log(name, 'accepted:', timeout):
+        raise LoopError(f'{name} was not accepted:\n{loop.tail(name)}')
+
+
+def status_summary(run: dict[str, Any]) -> dict[str, str]:
+    return run['status'][-1] if run['status'] else {}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from .cli import CliError, load_problem, write_result
-    from .core.files import read_trajectory
-    from .core.solver import Options, solve
-    from .paths import bags_dir, example_name, example_trajectory
-    from .plot import plot_result
-    parser = argparse.ArgumentParser(prog='ul-inverse demo')
-    parser.add_argument('system', nargs='?', default='two_mass')
-    parser.add_argument('--params')
-    parser.add_argument('--dt', type=float, default=1e-3)
+    from .cli import CliError
+    from .core.model import ModelError
+    from .core.models import get_model
+    from .paths import bags_dir
+    parser = argparse.ArgumentParser(prog='ul-inverse demo', description=__doc__.split('\n')[0])
+    parser.add_argument('system', nargs='?', default=None,
+                        help=f'the machine (default {DEFAULT_SYSTEM}, or {FALLBACK_SYSTEM} '
+                             'when that is not built)')
+    parser.add_argument('--links', type=int, choices=(1, 2), default=None)
+    parser.add_argument('--out', help='folder for the bag and the plot (default bags/)')
     args = parser.parse_args(argv)
-    model, problem = load_problem(args.system, args.params)
-    example = example_trajectory(example_name(model))
-    if example is None:
-        raise CliError(f'no shipped example for {args.system}')
-    traj = read_trajectory(str(example), model.output_names).trajectory()
-    t0 = time.perf_counter()
-    result = solve(problem, traj, Options(dt=args.dt))
-    elapsed = time.perf_counter() - t0
-    out = bags_dir()
-    out.mkdir(parents=True, exist_ok=True)
+    system = args.system
+    if system is None:
+        try:
+            get_model(DEFAULT_SYSTEM)
+            system = DEFAULT_SYSTEM
+        except ModelError:
+            system = FALLBACK_SYSTEM
+    try:
+        sc = scenario(system, args.links)
+    except ValueError as exc:
+        raise CliError(str(exc)) from exc
+    from .core.solver import Problem
+    model = get_model(system, {'links': sc.links} if sc.links else {})
+    problem = Problem(model)
+    out = Path(args.out) if args.out else bags_dir()
+    name = f'{system}_1link' if sc.links == 1 else system
     stamp = time.strftime('%Y%m%d-%H%M%S')
-    csv_path = out / f'{model.name}-{stamp}.csv'
-    write_result(str(csv_path), model, result)
-    png = plot_result(str(out / f'{model.name}-{stamp}.png'), problem, result, traj)
-    y = np.array([problem.Phi(q) for q in result.q])
-    err = np.max(np.abs(y - traj.derivative(result.t, 0)))
-    steps = len(result.t) - 1
-    print(f'{model.name}: {result.status} ({result.message}); {steps} steps of {args.dt:g} s '
-          f'in {elapsed:.3f} s ({elapsed / steps * 1e6:.1f} us/step, '
-          f'{result.counters.newton_iterations / steps:.2f} Newton iterations/step)')
-    print(f'max |Phi(q) - gamma| = {err:.2e}; peak |u| = '
-          + ', '.join(f'{n} {np.max(np.abs(result.u[:, j])):.4g}' for j, n in enumerate(model.u_names)))
-    print(f'wrote {csv_path} and {png}')
-    return 0 if result.success else 1
+    bag = out / f'{name}-{stamp}.mcap'
+    print(f'demo: {system}: {sc.note}; recording {bag}', flush=True)
+    from .loop import LoopError
+    try:
+        res = run_loop(sc, bag)
+    except LoopError as exc:
+        first, _, rest = str(exc).partition('\n')
+        print(rest, file=sys.stderr)
+        raise CliError(f'demo: {first}', 1) from exc
+    run = read_run(res.bag, model)
+    tr = tracking(problem, run, TRACK_FROM)
+    png = plot_run(bag.with_suffix('.png'), model, problem, run,
+                   f'{name}: {sc.note}\ntracking error after {TRACK_FROM:g} s: RMS '
+                   f'{tr["rms"]:.3g}, max {tr["max"]:.3g} (output units)')
+    st = status_summary(run)
+    ff, ap = run['control'], run['applied_control']
+    sim_s = float(run['outputs'].t[-1] - run['outputs'].t[0]) if len(run['outputs'].t) else 0.0
+    print(f'demo: {sim_s:.2f} s simulated; {res.wall:.1f} s wall from the first process to '
+          f'the end (lockstep over DDS)')
+    print(f'demo: tracking |y - y_d| after {TRACK_FROM:g} s: RMS {tr["rms"]:.3g}, max '
+          f'{tr["max"]:.3g}, at the end {tr["final"]:.3g} ({", ".join(model.output_names)})')
+    print(f'demo: feedforward peak |u| ' + ', '.join(
+        f'{n} {np.max(np.abs(ff.values["effort"][:, j])):.4g}' for j, n in enumerate(model.u_names))
+        + '; feedback peak |u - u_ff| ' + ', '.join(
+        f'{n} {_feedback_peak(ff, ap, j):.4g}' for j, n in enumerate(model.u_names)))
+    print(f'demo: solver: {st.get("windows", "?")} windows, {st.get("mean_us_per_step", "?")} '
+          f'us/step, {st.get("newton_iterations_per_step", "?")} Newton iterations/step, '
+          f'last window {st.get("last_window_ms", "?")} ms, longest {st.get("max_window_ms", "?")} '
+          f'ms (a whole {st.get("horizon", "?")} s window: {st.get("full_window_ms", "?")} ms), '
+          f'goal checked and spliced in {st.get("goal_latency_ms", "?")} ms; realization '
+          f'{st.get("realization", "?")}')
+    print('demo: CPU s (start-up included) ' + ', '.join(
+        f'{k} {v:.1f}' for k, v in res.cpu.items() if v is not None)
+        + '; while the clock ran, CPU s per simulated s: ' + ', '.join(
+        f'{k} {v:.2f}' for k, v in res.cpu_per_sim_s.items()))
+    print(f'demo: wrote {bag} and {png}')
+    return 0
+
+
+def _feedback_peak(ff: Series, ap: Series, j: int) -> float:
+    common, i_f, i_a = np.intersect1d(np.round(ff.t, 6), np.round(ap.t, 6),
+                                      return_indices=True)
+    if not len(common):
+        return math.nan
+    return float(np.max(np.abs(ap.values['effort'][i_a, j] - ff.values['effort'][i_f, j])))

@@ -1,0 +1,30 @@
+"""ul-inverse demo: the whole loop as processes, ending by itself in well under 2 minutes,
+leaving the bag and the plot under bags/ and printing the summary."""
+import os
+import subprocess
+import sys
+import time
+
+import pytest
+
+pytestmark = pytest.mark.ros
+
+
+def test_the_demo_runs_the_crane_loop_and_leaves_a_bag_and_a_plot(tmp_path):
+    env = dict(os.environ, UL_INVERSE_BAGS=str(tmp_path / 'bags'))
+    start = time.monotonic()
+    proc = subprocess.run([sys.executable, '-m', 'ul_inverse.cli', 'demo'], env=env,
+                          capture_output=True, text=True, timeout=120)
+    elapsed = time.monotonic() - start
+    print(proc.stdout, proc.stderr[-2000:])
+    assert proc.returncode == 0
+    assert elapsed < 120
+    bags = sorted((tmp_path / 'bags').glob('overhead_crane-*.mcap'))
+    pngs = sorted((tmp_path / 'bags').glob('overhead_crane-*.png'))
+    assert len(bags) == 1 and len(pngs) == 1
+    assert bags[0].stat().st_size > 100_000 and pngs[0].stat().st_size > 20_000
+    assert 'tracking |y - y_d| after 2 s: RMS' in proc.stdout
+    assert 'us/step' in proc.stdout and 'CPU s' in proc.stdout
+    from ul_inverse.bag.reader import BagReader
+    with BagReader(bags[0]) as reader:
+        assert {'/control', '/outputs', '/desired_outputs', '/clock'} <= set(reader.topics)

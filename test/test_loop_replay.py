@@ -1,0 +1,45 @@
+"""Determinism: the desired_outputs recorded in one run, replayed into a fresh feedforward
+(simulated time, the plant's lockstep), give the same control to 1e-9."""
+import numpy as np
+import pytest
+
+from ul_inverse.demo import read_run, scenario
+from ul_inverse.loop import Loop, ros_args
+from loop_support import loop_run
+
+pytestmark = pytest.mark.ros
+
+
+def test_replayed_goals_reproduce_the_recorded_control(tmp_path):
+    sc = scenario('overhead_crane')
+    # two stamped goals, the second replacing the first in mid-motion at t = 3 s
+    second = ['goal', 'overhead_crane', '--to', '0.5', '-1.0', '-2.0', '--duration', '3',
+              '--at', '3.0', '--wait']
+    res, live, model, problem = loop_run(sc, tmp_path, name='live', early_goals=[second],
+                                         sim_duration=7.0)
+    assert len(live['goals']) == 2
+    with Loop(tmp_path / 'replay-logs') as loop:
+        loop.start('feedforward', ['feedforward', *ros_args({'system': sc.system,
+                                                             'use_sim_time': True})])
+        loop.start('plant', ['plant', *ros_args({'system': sc.system, 'sim_time': True,
+                                                 'wait_for_goals': 2, 'duration': 7.0,
+                                                 **sc.plant_params})])
+        loop.start('recorder', ['record', '-o', str(tmp_path / 'replayed.mcap'), 'control',
+                                'desired_outputs', 'feedforward/status'])
+        assert loop.wait_for_log('feedforward', 'holding', 60), loop.tail('feedforward')
+        assert loop.wait_for_log('recorder', 'recording /control ', 30), loop.tail('recorder')
+        loop.start('replay', ['replay', str(res.bag), '--topics', 'desired_outputs',
+                              '--wait-for-subscribers', '20'])
+        assert loop.wait('replay', 60) == 0, loop.tail('replay')
+        assert loop.wait('plant', 90) == 0, loop.tail('plant')
+        loop.stop('feedforward')
+        loop.stop('recorder', grace=10.0)
+    again = read_run(tmp_path / 'replayed.mcap', model)
+    assert again['status'][-1]['goals_accepted'] == '2'
+    a = dict(zip(np.round(live['control'].t, 9), live['control'].values['effort']))
+    b = dict(zip(np.round(again['control'].t, 9), again['control'].values['effort']))
+    common = sorted(set(a) & set(b))
+    assert len(common) >= 0.95 * 7.0 / 0.005, len(common)
+    diff = max(float(np.max(np.abs(a[t] - b[t]))) for t in common)
+    print(f'{len(common)} controls compared, largest difference {diff:.3g}')
+    assert diff <= 1e-9

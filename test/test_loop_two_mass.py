@@ -1,0 +1,45 @@
+"""two_mass and elastic_arm in the loop over DDS: feedforward + plant processes, simulated
+time (lockstep), the plant with a +10 % parameter error and an initial output offset."""
+
+import numpy as np
+import pytest
+
+from ul_inverse.demo import scenario
+from loop_support import all_finite, loop_run, rms_after
+
+pytestmark = pytest.mark.ros
+
+
+@pytest.mark.parametrize('system, links, bound', [
+    ('two_mass', None, 0.005),          # m
+    ('elastic_arm', 2, 0.02),           # rad
+])
+def test_the_plant_tracks_the_goal_despite_mismatch_and_offset(tmp_path, system, links, bound):
+    res, run, model, problem = loop_run(scenario(system, links), tmp_path)
+    rms = rms_after(problem, run, 2.0)
+    print(f'{system}: RMS after 2 s {rms:.4g}, wall {res.wall:.1f} s, cpu {res.cpu}')
+    assert rms <= bound
+    assert all_finite(run)
+    status = run['status'][-1]
+    assert status['realization'] == 'tangent'
+    assert int(status['goals_accepted']) == 1 and status['failed_windows'] == '0'
+    # the control is stamped on the planned grid: one per 5 ms tick (the first repeated
+    # while the plant waits for the goal)
+    t = np.unique(run['control'].t)
+    assert np.allclose(np.diff(t), 0.005, atol=1e-9)
+
+
+def test_the_plant_goes_on_at_real_time_when_the_feedforward_stops_answering(tmp_path):
+    import time
+    from ul_inverse.loop import Loop, ros_args
+    with Loop(tmp_path / 'logs') as loop:
+        loop.start('feedforward', ['feedforward', 'two_mass', *ros_args({'use_sim_time': True})])
+        loop.start('plant', ['plant', 'two_mass', *ros_args({
+            'sim_time': True, 'duration': 2.5, 'real_time_factor': 1.0,
+            'lockstep_timeout': 0.5})])
+        assert loop.wait_for_log('plant', 'start at outputs', 60), loop.tail('plant')
+        time.sleep(1.0)
+        loop.stop('feedforward')
+        assert loop.wait('plant', 20) == 0, loop.tail('plant')
+        log = loop.tail('plant')
+    assert 'going on at real time without' in log and 'ran 2.5 s: done' in log

@@ -1,0 +1,224 @@
+"""Starting and stopping the loop's nodes as separate processes (the demo, the tests).
+
+A ``Loop`` holds a private ROS_DOMAIN_ID (reserved with a lock file, so concurrent runs on
+one machine do not hear each other), discovery on localhost only (with the quicker
+announcements of ``config/fastdds_discovery.xml``), and the processes it started; each
+logs to its own file. Leaving the ``with`` block stops every process it
+started: SIGINT, then SIGTERM, then SIGKILL, each by its own pid.
+
+No ROS import here: the processes are ``python -m ul_inverse.cli <subcommand> ...``.
+"""
+from __future__ import annotations
+
+import fcntl
+import os
+import random
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+DOMAIN_IDS = range(1, 101)          # usable ROS_DOMAIN_IDs on Linux (ports below 32768)
+LOCK_DIR = Path(tempfile.gettempdir()) / 'ul_inverse-domains'
+STOP_GRACE = 5.0                    # s between SIGINT, SIGTERM and SIGKILL
+CPU_SAMPLE_PERIOD = 0.25            # s between samples of the processes' CPU times
+DISCOVERY_PROFILE = 'fastdds_discovery.xml'     # in config/
+
+
+class LoopError(RuntimeError):
+    """A process of the loop failed to start or ended badly."""
+
+
+def ros_value(value: Any) -> str:
+    """A value as written after ``-p name:=`` (YAML)."""
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, float):
+        return repr(value) if ('.' in repr(value) or 'e' in repr(value)) else f'{value}.0'
+    if isinstance(value, (list, tuple)):
+        return '[' + ', '.join(ros_value(float(v) if isinstance(v, int) and
+                                         not isinstance(v, bool) else v) for v in value) + ']'
+    return str(value)
+
+
+def ros_args(params: Mapping[str, Any] | None = None, params_files: Sequence[str] = ()
+             ) -> list[str]:
+    """``--ros-args --params-file F ... -p name:=value ...`` (files first: -p wins)."""
+    out = ['--ros-args']
+    for f in params_files:
+        out += ['--params-file', str(f)]
+    for k, v in (params or {}).items():
+        out += ['-p', f'{k}:={ros_value(v)}']
+    return out
+
+
+def discovery_profile() -> Path | None:
+    """config/fastdds_discovery.xml: quicker discovery for processes that join late."""
+    from .paths import config_dir
+    path = config_dir() / DISCOVERY_PROFILE
+    return path if path.is_file() else None
+
+
+def reserve_domain_id() -> tuple[int, Any]:
+    """A ROS_DOMAIN_ID nobody else on this machine holds, and its lock (keep it open)."""
+    LOCK_DIR.mkdir(parents=True, exist_ok=True)
+    ids = list(DOMAIN_IDS)
+    random.shuffle(ids)
+    for i in ids:
+        f = open(LOCK_DIR / f'{i}.lock', 'w')
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            f.close()
+            continue
+        return i, f
+    raise LoopError('no free ROS_DOMAIN_ID (all of 1..100 are held by other runs)')
+
+
+@dataclass
+class Proc:
+    name: str
+    popen: subprocess.Popen
+    log: Path
+    started: float
+
+    @property
+    def pid(self) -> int:
+        return self.popen.pid
+
+    def running(self) -> bool:
+        return self.popen.poll() is None
+
+
+class Loop:
+    """Processes of one run, in one private ROS domain."""
+
+    def __init__(self, log_dir: str | Path | None = None, *, env: Mapping[str, str] | None = None,
+                 python: str = sys.executable):
+        self.domain_id, self._lock = reserve_domain_id()
+        self.log_dir = Path(log_dir or tempfile.mkdtemp(prefix='ul_inverse-loop-'))
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.python = python
+        self.env = dict(os.environ)
+        self.env.update({'ROS_DOMAIN_ID': str(self.domain_id),
+                         'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
+                         'PYTHONUNBUFFERED': '1'})
+        self.env.pop('ROS_LOCALHOST_ONLY', None)
+        profile = discovery_profile()
+        if profile is not None and 'FASTRTPS_DEFAULT_PROFILES_FILE' not in self.env:
+            self.env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(profile)
+        self.env.update(env or {})
+        self.procs: dict[str, Proc] = {}
+        self.cpu: dict[str, float] = {}     # s of CPU (user + system), last sample
+        self._sampling = threading.Event()
+        self._sampler = threading.Thread(target=self._sample_cpu, daemon=True)
+        self._sampler.start()
+
+    def _sample_cpu(self) -> None:
+        try:
+            import psutil
+        except ImportError:
+            return
+        while not self._sampling.wait(CPU_SAMPLE_PERIOD):
+            for name, p in list(self.procs.items()):
+                if p.running():
+                    try:
+                        t = psutil.Process(p.pid).cpu_times()
+                        self.cpu[name] = t.user + t.system
+                    except psutil.Error:
+                        pass
+
+    def __enter__(self) -> 'Loop':
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop_all()
+        self._sampling.set()
+        self._lock.close()
+
+    def start(self, name: str, args: Sequence[str]) -> Proc:
+        """Start ``python -m ul_inverse.cli ARGS`` as ``name`` (its log: <log_dir>/<name>.log)."""
+        if name in self.procs and self.procs[name].running():
+            raise LoopError(f'{name} is already running')
+        log = self.log_dir / f'{name}.log'
+        out = open(log, 'w')
+        cmd = [self.python, '-m', 'ul_inverse.cli', *[str(a) for a in args]]
+        out.write('$ ' + ' '.join(cmd) + '\n')
+        out.flush()
+        popen = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env=self.env,
+                                 start_new_session=True)
+        out.close()
+        proc = Proc(name, popen, log, time.monotonic())
+        self.procs[name] = proc
+        return proc
+
+    def wait(self, name: str, timeout: float) -> int:
+        """Wait for ``name`` to end by itself; LoopError (with its log) if it does not."""
+        proc = self.procs[name]
+        try:
+            return proc.popen.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            raise LoopError(f'{name} did not end within {timeout:g} s; log:\n'
+                            f'{self.tail(name)}') from None
+
+    def stop(self, name: str, grace: float = STOP_GRACE) -> int | None:
+        """SIGINT, then SIGTERM, then SIGKILL (each after ``grace`` s) to ``name``'s pid."""
+        proc = self.procs[name]
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+            if not proc.running():
+                break
+            try:
+                os.kill(proc.pid, sig)
+            except ProcessLookupError:
+                break
+            try:
+                proc.popen.wait(timeout=grace)
+            except subprocess.TimeoutExpired:
+                continue
+        return proc.popen.poll()
+
+    def stop_all(self, grace: float = STOP_GRACE) -> dict[str, int | None]:
+        """Stop every running process (all get SIGINT first, then the stragglers)."""
+        running = [p for p in self.procs.values() if p.running()]
+        for p in running:
+            try:
+                os.kill(p.pid, signal.SIGINT)
+            except ProcessLookupError:
+                pass
+        deadline = time.monotonic() + grace
+        for p in running:
+            try:
+                p.popen.wait(timeout=max(deadline - time.monotonic(), 0.01))
+            except subprocess.TimeoutExpired:
+                pass
+        for p in running:
+            if p.running():
+                self.stop(p.name, grace)
+        return {name: p.popen.poll() for name, p in self.procs.items()}
+
+    def tail(self, name: str, lines: int = 30) -> str:
+        try:
+            text = self.procs[name].log.read_text(errors='replace')
+        except OSError:
+            return ''
+        return '\n'.join(text.splitlines()[-lines:])
+
+    def wait_for_log(self, name: str, text: str, timeout: float) -> bool:
+        """True once ``text`` appears in ``name``'s log (False on timeout or exit)."""
+        deadline = time.monotonic() + timeout
+        proc = self.procs[name]
+        while time.monotonic() < deadline:
+            try:
+                if text in proc.log.read_text(errors='replace'):
+                    return True
+            except OSError:
+                pass
+            if not proc.running():
+                return False
+            time.sleep(0.05)
+        return False

@@ -1,0 +1,311 @@
+"""feedforward: the servo-constraint DAE solved online, in a receding window (issue 5).
+
+Subscribes ``desired_outputs`` (trajectory_msgs/JointTrajectory with the model's output
+names; header.stamp 0 means now); publishes ``control`` (u_d now), ``predicted_state``
+(q_d, v_d now), ``plan`` and ``control_plan`` (the window ahead) and ``feedforward/status``.
+Every message is stamped with the time it is planned for. The planning itself lives in
+:mod:`ul_inverse.nodes.online` (no ROS there); this node converts messages and keeps time.
+
+Time: with ``use_sim_time`` the node answers every /clock tick (the plant's lockstep:
+control for the tick's time, replans and status on the tick's time), so a run is a
+deterministic function of the clock and the goals; otherwise timers on the wall clock at
+``publish_rate`` and ``replan_period``.
+
+    ul-inverse feedforward [SYSTEM] [--ros-args -p name:=value ... --params-file FILE]
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from typing import Sequence
+
+USAGE_PARAMS = """parameters (--ros-args -p name:=value):
+  system            the machine (two_mass, elastic_arm, overhead_crane, ...)
+  <model params>    the model's parameters by their MODELS.md names (e.g. m:=100.0)
+  dt                solver step [s] (0.001)          horizon       window length [s] (2.0)
+  replan_period     between windows [s] (0.1)        publish_rate  control rate [Hz] (200)
+  method            euler, bdf2, bdf3, bdf4 (bdf4)   plan_step     spacing of plan points [s]
+  start_outputs     outputs held at start (default: the model's nominal rest)
+  splice_lead       a goal for now is spliced this much later [s] (0.01)
+  transition_time   shortest transition to a goal that starts elsewhere [s] (1.0)
+  check_horizon     longest stretch solved to check a goal [s] (60)
+  full_resolve      re-solve the whole window at every replan (false; same result)
+  use_sim_time      follow /clock and answer every tick (the plant's lockstep)"""
+
+
+SEEN = 32          # goals remembered to take a goal arriving on both readers once
+
+
+def build_node(system: str | None):
+    """The node class is defined here so that ``--help`` needs no rclpy."""
+    import numpy as np
+    from rclpy.clock import Clock, ClockType
+    from rclpy.node import Node
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.event_handler import SubscriptionEventCallbacks
+    from rosgraph_msgs.msg import Clock as ClockMsg
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import JointTrajectory
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    def _ignore(event) -> None:
+        """A volatile sender does not match the transient-local reader (the other one
+        takes its goals): no warning."""
+
+    from ..core.analysis import pointwise, realization
+    from ..core.solver import DEFAULT_METHOD, METHODS, Problem
+    from . import messages as msgs
+    from .online import GoalError, Planner, PlannerConfig
+    from .params import declare, declare_model, float_list, model_values
+
+    class FeedforwardNode(Node):
+        def __init__(self):
+            overrides = []
+            if system:
+                from rclpy.parameter import Parameter
+                overrides.append(Parameter('system', Parameter.Type.STRING, system))
+            super().__init__('feedforward', parameter_overrides=overrides)
+            model, values = declare_model(self)
+            self.model = model
+            self.problem = Problem(model, model_values(model, values))
+            p = self._declare_settings()
+            self.sim = bool(self.get_parameter('use_sim_time').value)
+            self._make_planner(p)
+            self._make_io(p)
+            self.publish_plan(self._now())
+            self.get_logger().info(
+                f'{model.name}: holding {np.round(self.planner.start_outputs, 6).tolist()}, '
+                f'{self.planner.options.method} dt={self.planner.dt:g} s, horizon '
+                f'{self.planner.config.horizon:g} s, realization {self.realization}, '
+                f'{"simulated time (answers every /clock tick)" if self.sim else "wall clock"}')
+
+        def _make_planner(self, p: dict) -> None:
+            origin = p['time_origin']
+            if origin < 0:
+                origin = 0.0 if self.sim else math.floor(self.get_clock().now().nanoseconds / 1e9)
+            self.axis = msgs.TimeAxis.make(origin, p['dt'])
+            config = PlannerConfig(dt=p['dt'], horizon=p['horizon'], method=p['method'],
+                                   splice_lead=p['splice_lead'],
+                                   transition_time=p['transition_time'],
+                                   check_horizon=p['check_horizon'],
+                                   full_resolve=p['full_resolve'])
+            self.replan_period = p['replan_period']
+            self.stride = max(1, int(round(p['plan_step'] / p['dt'])))
+            self.planner = Planner(self.problem, config, t_now=self._now(),
+                                   start_outputs=p['start_outputs'] or None)
+            z0 = self.planner.row(self.planner.k_root)
+            L = self.problem.sym.layout
+            _, p_rank = pointwise(self.problem, z0[L.q], z0[L.v], z0[L.u])
+            self.realization = realization(p_rank, self.model.m)
+            self.next_replan = self._now() + self.replan_period
+            self.last_tick: float | None = None
+            self.goal_info = {'goal': 'none', 'goal_status': 'none', 'goal_note': '',
+                              'goal_latency_ms': 0.0}
+            self.level, self.message = 'ok', 'holding the start outputs'
+            self.published = 0
+
+        def _make_io(self, p: dict) -> None:
+            latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
+            self.pub_control = self.create_publisher(JointState, 'control', 10)
+            self.pub_state = self.create_publisher(JointState, 'predicted_state', 10)
+            self.pub_plan = self.create_publisher(JointTrajectory, 'plan', latched)
+            self.pub_control_plan = self.create_publisher(JointTrajectory, 'control_plan',
+                                                          latched)
+            self.pub_status = self.create_publisher(DiagnosticArray, 'feedforward/status',
+                                                    latched)
+            # goals: a volatile reader for any sender, and a transient-local one that also
+            # gets what a latched sender (ul-inverse goal) published before this node had
+            # matched it (discovery can lag by seconds); a goal coming in on both readers
+            # is taken once (same content and source time)
+            self.seen: list[tuple[str, int]] = []
+            for durability in (DurabilityPolicy.VOLATILE, DurabilityPolicy.TRANSIENT_LOCAL):
+                qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                                 durability=durability)
+                self.create_subscription(
+                    JointTrajectory, 'desired_outputs', self.on_goal, qos,
+                    event_callbacks=SubscriptionEventCallbacks(incompatible_qos=_ignore))
+            if self.sim:
+                self.create_subscription(ClockMsg, '/clock', self.on_clock,
+                                         QoSProfile(depth=10,
+                                                    reliability=ReliabilityPolicy.RELIABLE))
+            else:
+                self.create_timer(1.0 / p['publish_rate'], self.on_timer)
+            self.create_timer(1.0 / p['status_rate'], self.on_status_timer,
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+        def _declare_settings(self) -> dict:
+            d = {}
+            d['dt'] = declare(self, 'dt', 0.001, 'solver step [s]', low=1e-5, high=0.1,
+                              read_only=True)
+            d['horizon'] = declare(self, 'horizon', 2.0, 'window length [s]', low=0.01,
+                                   high=600.0, read_only=True)
+            d['replan_period'] = declare(self, 'replan_period', 0.1, 'time between windows [s]',
+                                         low=0.001, high=60.0, read_only=True)
+            d['publish_rate'] = declare(self, 'publish_rate', 200.0,
+                                        'rate of control and predicted_state [Hz] (wall '
+                                        'clock; under use_sim_time every /clock tick)',
+                                        low=0.1, high=10000.0, read_only=True)
+            d['method'] = declare(self, 'method', DEFAULT_METHOD, 'time discretization',
+                                  constraints='one of ' + ', '.join(METHODS), read_only=True)
+            d['plan_step'] = declare(self, 'plan_step', 0.02, 'spacing of the points of plan '
+                                     'and control_plan [s]', low=1e-6, high=10.0,
+                                     read_only=True)
+            d['start_outputs'] = float_list(declare(
+                self, 'start_outputs', [], 'outputs held at start (default: the nominal rest)',
+                array_of=float, read_only=True))
+            d['splice_lead'] = declare(self, 'splice_lead', 0.01, 'a goal for now is spliced '
+                                       'this much later [s]', low=0.0, high=10.0)
+            d['transition_time'] = declare(self, 'transition_time', 1.0, 'shortest transition '
+                                           'to a goal that starts elsewhere [s]', low=1e-3,
+                                           high=600.0)
+            d['check_horizon'] = declare(self, 'check_horizon', 60.0, 'longest stretch solved '
+                                         'to check a goal [s]', low=0.01, high=3600.0)
+            d['full_resolve'] = declare(self, 'full_resolve', False, 're-solve the whole '
+                                        'window at every replan (the result is the same)')
+            d['status_rate'] = declare(self, 'status_rate', 2.0, 'rate of feedforward/status '
+                                       '[Hz, wall clock]', low=0.01, high=100.0)
+            d['time_origin'] = declare(self, 'time_origin', -1.0, 'ROS time of planner time 0 '
+                                       '[s]; < 0: 0 under use_sim_time, else the start second',
+                                       low=-1.0, high=1e10, read_only=True)
+            return d
+
+        # --- time ---------------------------------------------------------------------
+        def _now(self) -> float:
+            return self.axis.seconds(self.get_clock().now().nanoseconds)
+
+        def on_clock(self, msg) -> None:
+            t = self.axis.seconds(msgs.stamp_ns(msg.clock))
+            if self.last_tick is not None and t <= self.last_tick:
+                if t == self.last_tick:     # the clock repeated (our answer may be lost)
+                    self.publish_now(t)
+                return
+            self.last_tick = t
+            self.tick(t)
+
+        def on_timer(self) -> None:
+            self.tick(self._now())
+
+        def tick(self, t: float) -> None:
+            if t >= self.next_replan - 1e-9:
+                self.replan(t)
+                self.next_replan = t + self.replan_period
+            self.publish_now(t)
+
+        # --- callbacks: messages -> arrays -> core -> messages --------------------------
+        def on_goal(self, msg, info) -> None:
+            received = time.perf_counter()
+            digest = msgs.goal_digest(msg)
+            key = (digest, int(info.get('source_timestamp', 0)) if isinstance(info, dict)
+                   else id(msg))
+            if key in self.seen:
+                return                  # the same sample through the other reader
+            self.seen = (self.seen + [key])[-SEEN:]
+            t = self.last_tick if (self.sim and self.last_tick is not None) else self._now()
+            try:
+                try:
+                    goal = msgs.goal_from_msg(msg, self.axis)
+                except GoalError as exc:
+                    self.planner.refused(exc)
+                    raise
+                report = self.planner.submit(goal, t)
+            except GoalError as exc:
+                self.goal_info.update(goal=digest, goal_status='refused', goal_note=str(exc))
+                self.get_logger().error(f'goal {digest} refused: {exc}')
+                self.level, self.message = 'warn', f'goal refused: {exc}'
+                self.publish_status()
+                return
+            self.publish_plan(t)
+            latency = 1e3 * (time.perf_counter() - received)
+            self.goal_info.update(goal=digest, goal_status='accepted', goal_note=report.note,
+                                  goal_latency_ms=latency, goal_t_splice=report.t_splice,
+                                  goal_t_first=report.t_first, goal_t_end=report.t_end)
+            self.level, self.message = 'ok', (
+                f'goal {digest} from t={report.t_splice:.6g} s, reaches its first point at '
+                f'{report.t_first:.6g} s, ends {report.t_end:.6g} s: {report.note}')
+            self.get_logger().info(self.message + f' (checked {report.check.steps} steps in '
+                                   f'{1e3 * report.check.solve_time:.1f} ms)')
+            self.publish_status()
+
+        def replan(self, t: float) -> None:
+            report = self.planner.replan(t)
+            if not report.ok:
+                self.level, self.message = 'error', self.planner.last_error
+                self.get_logger().error(self.planner.last_error)
+                self.publish_status()
+            self.publish_plan(t)
+
+        def publish_now(self, t: float) -> None:
+            k = self.planner.grid_floor(t) if self.sim else int(round(t / self.planner.dt))
+            z = self.planner.row(k)
+            if not np.all(np.isfinite(z)):      # never published (the planner keeps none)
+                return
+            L = self.problem.sym.layout
+            ns = self.axis.grid_ns(k)
+            self.pub_control.publish(msgs.joint_state(ns, self.model.u_names, effort=z[L.u]))
+            self.pub_state.publish(msgs.joint_state(ns, self.model.q_names, position=z[L.q],
+                                                    velocity=z[L.v]))
+            self.published += 1
+
+        def publish_plan(self, t: float) -> None:
+            ks, rows = self.planner.window(t, self.stride)
+            L = self.problem.sym.layout
+            times = [self.axis.grid_ns(k) for k in ks]
+            self.pub_plan.publish(msgs.trajectory_msg(times[0], times, self.model.q_names,
+                                                      positions=rows[:, L.q],
+                                                      velocities=rows[:, L.v]))
+            self.pub_control_plan.publish(msgs.trajectory_msg(times[0], times,
+                                                              self.model.u_names,
+                                                              efforts=rows[:, L.u]))
+
+        def on_status_timer(self) -> None:
+            self.publish_status()
+
+        def publish_status(self) -> None:
+            s = self.planner.summary()
+            t = self.last_tick if self.sim else self._now()
+            t = t if t is not None else 0.0
+            values = {'system': self.model.name, 'method': self.planner.options.method,
+                      'dt': self.planner.dt, 'horizon': self.planner.config.horizon,
+                      'realization': self.realization, 't': t,
+                      'plan_end': self.planner.t_last, 'plan_lead_s': self.planner.t_last - t,
+                      'published': self.published, **s, **self.goal_info}
+            w = self.planner.last_window
+            if w is not None:
+                values['last_window_steps'] = w.steps
+                values['last_window_us_per_step'] = w.us_per_step
+            self.pub_status.publish(msgs.status_msg(self.axis.ns(t), f'feedforward: '
+                                                    f'{self.model.name}', self.level,
+                                                    self.message, values))
+
+    return FeedforwardNode
+
+
+def parse(argv: Sequence[str]):
+    parser = argparse.ArgumentParser(
+        prog='ul-inverse feedforward', formatter_class=argparse.RawDescriptionHelpFormatter,
+        description='The feedforward node: inverse dynamics of the desired outputs, online.',
+        epilog=USAGE_PARAMS)
+    parser.add_argument('system', nargs='?', help='shortcut for -p system:=SYSTEM')
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from .common import ros_session, spin, split_ros_args
+    argv = list(sys.argv[1:] if argv is None else argv)
+    own, ros_args = split_ros_args(argv)
+    args = parse(own).parse_args(own)
+    with ros_session(ros_args, program='feedforward') as stop:
+        node_cls = build_node(args.system)
+        try:
+            node = node_cls()
+        except Exception as exc:        # a bad parameter: one line, no traceback
+            print(f'feedforward: {exc}', file=sys.stderr)
+            return 2
+        try:
+            spin([node], stop)
+        finally:
+            node.destroy_node()
+    return 0

@@ -1,0 +1,182 @@
+"""goal: send a desired-output trajectory to the feedforward, then exit.
+
+    ul-inverse goal SYSTEM --to Y1 Y2 ... [--duration T]      rest-to-rest to a target
+    ul-inverse goal SYSTEM --file TRAJ.csv [--offset T]       a trajectory file (CSV/YAML)
+    options: [--at T] [--wait] [--timeout S] [--ros-args ...]
+
+``--to``: one point, the target at rest at ``--duration`` seconds from the start; the
+feedforward joins to it from wherever its plan is (a smooth rest-to-rest move when it
+rests). ``--file``: the file's rows (t, outputs, optionally _dot and _ddot columns), times
+counted from the first row, plus ``--offset``. ``--at T``: header.stamp = T (ROS time in
+seconds, simulated time under sim time): the goal starts then, which makes runs repeatable;
+without it the stamp is 0, "start now".
+
+The message is published reliable and transient-local once a feedforward has subscribed
+(within --timeout), so a feedforward started a little later still gets it. The command
+exits when the feedforward's status names the goal as accepted (exit 0) or refused (exit
+1, with the reason), plus --linger seconds for late latched subscribers (recorders); with
+no answer it exits 0 after --linger, or with --wait 1 after --timeout.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from typing import Sequence
+
+import numpy as np
+
+PROG = 'ul-inverse goal'
+FEEDFORWARD_NODE = 'feedforward'   # the node whose subscription the goal waits for
+MATCH_SETTLE = 0.5                 # s after the match before publishing (see main)
+LINGER = 3.0                       # s to wait for the answer, then to stay (see --linger)
+
+
+def parse(argv: Sequence[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog=PROG, description='Send a desired-output '
+                                     'trajectory to the feedforward node.')
+    parser.add_argument('system', help='the machine (names the outputs), or a model file')
+    what = parser.add_mutually_exclusive_group(required=True)
+    what.add_argument('--to', nargs='+', type=float, metavar='Y',
+                      help='target outputs, in the order of the model\'s outputs')
+    what.add_argument('--file', help='trajectory file: t, outputs [, _dot, _ddot columns]')
+    parser.add_argument('--duration', type=float, default=5.0,
+                        help='seconds to the target (--to; default 5)')
+    parser.add_argument('--offset', type=float, default=0.0,
+                        help='added to the file\'s times (--file; default 0)')
+    parser.add_argument('--at', type=float, default=None,
+                        help='start time (header.stamp, ROS time in s); default: now')
+    parser.add_argument('--wait', action='store_true',
+                        help='wait for the feedforward to accept or refuse it')
+    parser.add_argument('--timeout', type=float, default=10.0,
+                        help='seconds to wait for a subscriber (and with --wait, the answer)')
+    parser.add_argument('--linger', type=float, default=LINGER,
+                        help=f'without --wait: wait this long for the answer; then stay '
+                             f'this long for late (transient-local) subscribers such as a '
+                             f'recorder (default {LINGER:g} s)')
+    parser.add_argument('--links', type=int, default=None, help='elastic_arm: 1 or 2 links')
+    parser.add_argument('--topic', default='desired_outputs')
+    parser.add_argument('--no-check', action='store_true',
+                        help='send the goal without checking it here (to test the '
+                             'feedforward\'s own checks)')
+    return parser.parse_args(argv)
+
+
+def build_goal(args: argparse.Namespace):
+    """(output names, time_from_start, positions, velocities, accelerations) checked
+    against the model (raises ValueError with the reason)."""
+    from ..core.files import read_trajectory
+    from ..core.models import get_model
+    from .online import Goal, check_goal
+    model = get_model(args.system, {'links': args.links} if args.links else {})
+    names = model.output_names
+    if args.to is not None:
+        if len(args.to) != len(names) and not args.no_check:
+            raise ValueError(f'--to needs {len(names)} values ({", ".join(names)}), '
+                             f'got {len(args.to)}')
+        if not args.duration > 0:
+            raise ValueError(f'--duration must be > 0, got {args.duration}')
+        t = np.array([args.duration])
+        y = np.array([args.to], dtype=float)
+        yd = ydd = np.zeros_like(y)
+    else:
+        data = read_trajectory(args.file, names)
+        t = data.t - data.t[0] + args.offset
+        y, yd, ydd = data.y, data.yd, data.ydd
+    if not args.no_check:
+        check_goal(Goal(names=names, time_from_start=t, positions=y, velocities=yd,
+                        accelerations=ydd), names)
+    return names, t, y, yd, ydd
+
+
+def _matched(node, pub) -> bool:
+    """A feedforward subscribes (by node name, so that a recorder does not count) and the
+    publisher has matched every subscription the graph shows."""
+    infos = node.get_subscriptions_info_by_topic(pub.topic_name)
+    has_ff = any(i.node_name == FEEDFORWARD_NODE for i in infos)
+    return has_ff and pub.get_subscription_count() >= len(infos)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from .common import ros_session, split_ros_args
+    argv = list(sys.argv[1:] if argv is None else argv)
+    own, ros_args = split_ros_args(argv)
+    args = parse(own)
+    try:
+        names, t, y, yd, ydd = build_goal(args)
+    except ValueError as exc:
+        print(f'{PROG}: {exc}', file=sys.stderr)
+        return 2
+    with ros_session(ros_args, program='goal') as stop:
+        return _send(args, names, t, y, yd, ydd, stop)
+
+
+def _send(args, names, t, y, yd, ydd, stop) -> int:
+    from rclpy.duration import Duration
+    from rclpy.node import Node
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from trajectory_msgs.msg import JointTrajectory
+
+    from . import messages as msgs
+    node = Node('goal')
+    try:
+        qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        pub = node.create_publisher(JointTrajectory, args.topic, qos)
+        answer: dict[str, str] = {}
+        sent = []
+        msg = msgs.goal_msg(names, t, y, yd, ydd,
+                            stamp_ns_=0 if args.at is None else int(round(args.at * 1e9)))
+        digest = msgs.goal_digest(msg)
+
+        def on_status(status):
+            values = msgs.status_values(status)
+            if sent and values.get('goal') == digest and values.get('goal_status') in ('accepted',
+                                                                              'refused'):
+                answer.update(values)
+
+        # the feedforward's (latched) status names the goal once it has taken or refused it
+        node.create_subscription(DiagnosticArray, 'feedforward/status', on_status,
+                                 QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE,
+                                            durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        from rclpy.executors import SingleThreadedExecutor
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+
+        def spin_until(seconds: float, done) -> bool:
+            end = time.monotonic() + seconds
+            while time.monotonic() < end and not stop.requested:
+                if done():
+                    return True
+                executor.spin_once(timeout_sec=min(0.05, max(end - time.monotonic(), 0.0)))
+            return done()
+
+        deadline = time.monotonic() + args.timeout
+        if not spin_until(args.timeout, lambda: _matched(node, pub)):
+            print(f'{PROG}: no feedforward subscribed to {pub.topic_name} within '
+                  f'{args.timeout:g} s (is it running, in this ROS_DOMAIN_ID?)', file=sys.stderr)
+            return 1
+        # discovery is not symmetric: give the subscriber time to match this publisher too
+        # (the feedforward's transient-local reader also gets it later, while this lives)
+        spin_until(MATCH_SETTLE, lambda: False)
+        pub.publish(msg)
+        sent.append(time.monotonic())
+        pub.wait_for_all_acked(Duration(seconds=max(1.0, deadline - time.monotonic())))
+        print(f'{PROG}: sent goal {digest} ({len(t)} points, {t[-1]:g} s) to '
+              f'{pub.topic_name}', file=sys.stderr)
+        wait = max(deadline - time.monotonic(), 1.0) if args.wait else args.linger
+        if not spin_until(wait, lambda: bool(answer)):
+            if args.wait:
+                print(f'{PROG}: no answer from the feedforward within {args.timeout:g} s',
+                      file=sys.stderr)
+                return 1
+            print(f'{PROG}: no answer from the feedforward yet', file=sys.stderr)
+            return 0
+        accepted = answer.get('goal_status') == 'accepted'
+        print(f'{PROG}: {"accepted" if accepted else "refused"}: '
+              f'{answer.get("goal_note", "")}', file=sys.stderr, flush=True)
+        spin_until(args.linger, lambda: False)     # for late latched readers (recorders)
+        return 0 if accepted else 1
+    finally:
+        node.destroy_node()

@@ -1,0 +1,606 @@
+"""The receding-window planner of the feedforward node, without ROS (unit-testable).
+
+The planner keeps two things: the desired outputs gamma(t) (a ``Plan``: pieces spliced one
+after another) and the discrete solution of the servo-constraint DAE (Blajer &
+Kolodziejczyk 2008, eq. 5.2) on a fixed grid t_k = k dt: solution rows z_k = [q, v, u, mu,
+w] from a little before the current root to the end of the window.
+
+* ``replan(t)`` re-roots the window at the last grid time <= t and solves ``horizon``
+  seconds from there, warm-started from the previous window's rows (``State.from_rows``:
+  the BDF history and the Newton predictor come from the rows just before the root).
+  Samples of gamma are taken at exactly k dt (``_OnGrid``), and the first window starts
+  from padded rest rows, so a row depends only on its grid index and the goals received:
+  re-rooting reproduces the previous window bit for bit, and a replay of the same goals
+  reproduces the same controls.
+* ``submit(goal, t)`` splices a new goal into gamma at the splice time t_s (a grid time:
+  the goal's stamp, or now, plus ``splice_lead``). The part of gamma before t_s is kept,
+  so the solution before t_s is unchanged and the state at t_s is consistent. From t_s
+  a ``Join`` (Hermite bridge matching derivatives 0..JOIN_ORDER of gamma at t_s and of
+  the goal at its first point) leads to the goal's first point at its time
+  (joint_trajectory_controller semantics). A goal whose first point is "now" (or late)
+  continues the plan directly if it starts where the plan is (derivatives 0..2 match);
+  otherwise it is delayed by a transition time chosen so that the transition solves
+  (reported in the note). The new plan is solved before it is accepted, from t_s to the
+  goal's end plus ``settle`` (capped at ``check_horizon``); a goal the solver cannot
+  follow ('infeasible' or 'failed' status) is refused with ``GoalError`` and the plan
+  stays as it was.
+
+Times here are seconds on the planner's time axis (the node subtracts a fixed origin from
+ROS time so that k dt stays exact in floating point).
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+
+from ..core.kernel import PREDICTOR_DEPTH, STATUS_MARGIN, STATUS_OK
+from ..core.solver import (DEFAULT_METHOD, METHODS, InverseStepper, Options, Problem, State,
+                           consistent_start)
+from ..core.trajectory import Hold, Join, Sampled, derivatives_at
+
+try:                                    # derivatives matched by the joins (core constant)
+    from ..core.trajectory import JOIN_ORDER
+except ImportError:                     # pragma: no cover - older core
+    JOIN_ORDER = 4
+
+GRID_TOL = 1e-6             # fraction of dt: a time this close to a grid time is on it
+SPLICE_LEAD = 0.01          # s, default: a goal with stamp 0 is spliced this long after now
+MIN_JOIN = 0.02             # s, a first point closer than this to t_s counts as "now"
+MATCH_TOL = 1e-6            # a first point this close (derivatives 0..2) continues the plan
+TRANSITION_TIME = 1.0       # s, shortest transition put before a goal that starts elsewhere
+TRANSITION_ACCEL = 0.5      # output units/s^2: longer transitions for larger distances
+TRANSITION_TRIES = 4        # doublings of the transition time before the goal is refused
+SETTLE = 0.5                # s, solved past a goal's last point when it is checked
+CHECK_HORIZON = 60.0        # s, the longest stretch solved to check one goal
+STOP_TIME = 1.0             # s, first try of the stop inserted when a window fails
+
+
+class GoalError(ValueError):
+    """A goal that cannot be followed; the message says why (one line)."""
+
+
+# --- goals --------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Goal:
+    """A desired-output trajectory as received (trajectory_msgs/JointTrajectory content).
+
+    names: output names; time_from_start (N,) s; positions (N, m); velocities and
+    accelerations (N, m) or None; start: planner time of header.stamp, None for "now".
+    """
+    names: tuple[str, ...]
+    time_from_start: np.ndarray
+    positions: np.ndarray
+    velocities: np.ndarray | None = None
+    accelerations: np.ndarray | None = None
+    start: float | None = None
+
+
+def check_goal(goal: Goal, output_names: Sequence[str]) -> Goal:
+    """The goal with its columns in the model's output order; GoalError if unusable."""
+    outputs = tuple(output_names)
+    names = tuple(goal.names)
+    if not names:
+        raise GoalError(f'joint_names is empty (expected the outputs {", ".join(outputs)})')
+    if len(set(names)) != len(names):
+        dup = next(n for n in names if names.count(n) > 1)
+        raise GoalError(f'joint_names lists {dup!r} twice')
+    if set(names) != set(outputs):
+        raise GoalError(f'joint_names [{", ".join(names)}] are not the outputs of the model '
+                        f'[{", ".join(outputs)}]')
+    t = np.asarray(goal.time_from_start, dtype=float).ravel()
+    if t.size == 0:
+        raise GoalError('the goal has no points')
+    order = [names.index(n) for n in outputs]
+    cols = {}
+    for what in ('positions', 'velocities', 'accelerations'):
+        arr = getattr(goal, what)
+        if arr is None:
+            cols[what] = None
+            continue
+        arr = np.asarray(arr, dtype=float)
+        if arr.shape != (t.size, len(names)):
+            raise GoalError(f'{what} has shape {arr.shape}, expected ({t.size}, {len(names)}) '
+                            '(one value per joint name and point)')
+        bad = np.argwhere(~np.isfinite(arr))
+        if bad.size:
+            i, j = bad[0]
+            raise GoalError(f'point {i}: {what} of {names[j]!r} is {arr[i, j]} (not finite)')
+        cols[what] = arr[:, order]
+    if cols['positions'] is None:
+        raise GoalError('the points have no positions')
+    if cols['accelerations'] is not None and cols['velocities'] is None:
+        raise GoalError('accelerations given without velocities')
+    if not np.all(np.isfinite(t)):
+        raise GoalError('time_from_start is not finite')
+    if t[0] < 0:
+        raise GoalError(f'time_from_start must not be negative (point 0: {t[0]:g} s)')
+    steps = np.diff(t)
+    if np.any(steps <= 0):
+        i = int(np.flatnonzero(steps <= 0)[0]) + 1
+        raise GoalError(f'time_from_start must be strictly increasing (point {i}: '
+                        f'{t[i]:g} s after {t[i - 1]:g} s)')
+    for what in ('velocities', 'accelerations'):
+        if cols[what] is not None and np.any(cols[what][-1] != 0):
+            raise GoalError(f'the last point must be at rest ({what} 0): the plan holds it')
+    if goal.start is not None and not math.isfinite(goal.start):
+        raise GoalError('header.stamp is not a finite time')
+    return Goal(names=outputs, time_from_start=t, positions=cols['positions'],
+                velocities=cols['velocities'], accelerations=cols['accelerations'],
+                start=goal.start)
+
+
+def goal_shape(goal: Goal) -> Any:
+    """The goal's points as a trajectory on time_from_start (before any shift).
+
+    One point: held there. Positions, velocities and accelerations: the quintic Hermite
+    through them (C2). Positions and velocities: the same with accelerations from the
+    velocities. Positions only: the quintic spline through them at rest at both ends
+    (C4 inside: the same smoothness as a trajectory file without derivative columns)."""
+    t, y = goal.time_from_start, goal.positions
+    if len(t) == 1:
+        return Hold(y[0], t0=t[0])
+    if goal.velocities is not None:
+        return Sampled(t, y, goal.velocities, goal.accelerations)
+    return RestSpline(t, y)
+
+
+class RestSpline:
+    """Quintic interpolating spline with first and second derivatives 0 at both ends."""
+
+    def __init__(self, t: np.ndarray, y: np.ndarray):
+        from scipy.interpolate import make_interp_spline
+        ends = [(1, np.zeros(y.shape[1])), (2, np.zeros(y.shape[1]))]
+        spline = make_interp_spline(t, y, k=5, bc_type=(ends, ends))
+        self._derivs = [spline] + [spline.derivative(k) for k in range(1, 6)]
+        self.t0, self.t_end, self.m = float(t[0]), float(t[-1]), y.shape[1]
+
+    def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        if order >= len(self._derivs):
+            return np.zeros((len(t), self.m))
+        out = np.asarray(self._derivs[order](np.clip(t, self.t0, self.t_end)))
+        out = out.reshape(len(t), self.m)
+        if order > 0:
+            out[(t < self.t0) | (t > self.t_end)] = 0.0
+        return out
+
+
+# --- the desired outputs: pieces in time ---------------------------------------------------
+
+class Shifted:
+    """A trajectory delayed by ``shift`` seconds."""
+
+    def __init__(self, traj: Any, shift: float):
+        self.traj, self.shift = traj, float(shift)
+        self.t0, self.t_end, self.m = traj.t0 + shift, traj.t_end + shift, traj.m
+
+    def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        tt = t - self.shift
+        # t >= t0 must not fall before the piece's start by a rounding error (a piece
+        # reports derivatives 0 before its start)
+        tt = np.where((t >= self.t0) & (tt < self.traj.t0), self.traj.t0, tt)
+        return self.traj.derivative(tt, order)
+
+
+@dataclass(frozen=True)
+class Plan:
+    """gamma(t): ``pieces[i]`` is used from ``starts[i]`` until ``starts[i + 1]``."""
+    starts: tuple[float, ...]
+    pieces: tuple[Any, ...]
+
+    @property
+    def m(self) -> int:
+        return self.pieces[0].m
+
+    @property
+    def t0(self) -> float:
+        return self.starts[0]
+
+    @property
+    def t_end(self) -> float:
+        """When the last piece comes to rest (its end; the plan holds it afterwards)."""
+        return max(self.starts[-1], self.pieces[-1].t_end)
+
+    def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        idx = np.clip(np.searchsorted(self.starts, t, side='right') - 1, 0, len(self.pieces) - 1)
+        out = np.empty((len(t), self.m))
+        for i in np.unique(idx):
+            sel = idx == i
+            out[sel] = self.pieces[i].derivative(t[sel], order)
+        return out
+
+    def spliced(self, t_s: float, starts: Sequence[float], pieces: Sequence[Any]) -> 'Plan':
+        """This plan until t_s, then ``pieces`` (the first starting at t_s)."""
+        keep = [i for i, s in enumerate(self.starts) if s < t_s] or [0]
+        return Plan(tuple(self.starts[i] for i in keep) + tuple(starts),
+                    tuple(self.pieces[i] for i in keep) + tuple(pieces))
+
+    def trimmed(self, t: float) -> 'Plan':
+        """Without the pieces that ended before t (the one in use at t is kept)."""
+        first = max(int(np.searchsorted(self.starts, t, side='right')) - 1, 0)
+        return Plan(self.starts[first:], self.pieces[first:])
+
+
+class _OnGrid:
+    """gamma sampled at exactly k dt: the same float time for the same grid index, however
+    the stepper computed it (root + j dt), so re-rooted windows repeat bit for bit."""
+
+    def __init__(self, traj: Any, dt: float):
+        self.traj, self.dt = traj, dt
+        self.t0, self.t_end, self.m = traj.t0, traj.t_end, traj.m
+
+    def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
+        k = np.round(np.asarray(t, dtype=float) / self.dt)
+        return self.traj.derivative(k * self.dt, order)
+
+
+# --- the planner ----------------------------------------------------------------------------
+
+@dataclass(frozen=True, kw_only=True)
+class PlannerConfig:
+    """Settings of the planner (seconds; see the module constants for the defaults)."""
+    dt: float = 1e-3
+    horizon: float = 2.0
+    method: str = DEFAULT_METHOD
+    splice_lead: float = SPLICE_LEAD
+    transition_time: float = TRANSITION_TIME
+    transition_accel: float = TRANSITION_ACCEL
+    check_horizon: float = CHECK_HORIZON
+    settle: float = SETTLE
+    match_tol: float = MATCH_TOL
+    full_resolve: bool = False      # re-solve the whole window at every replan
+
+    def __post_init__(self):
+        for name in ('dt', 'horizon', 'transition_time', 'transition_accel', 'check_horizon'):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f'{name} must be a positive number of seconds, got {value!r}')
+        if self.horizon < 10 * self.dt:
+            raise ValueError(f'horizon ({self.horizon:g} s) must hold at least 10 steps of '
+                             f'dt = {self.dt:g} s')
+        if self.method not in METHODS:
+            raise ValueError(f'unknown method {self.method!r} (one of: {", ".join(METHODS)})')
+        if self.splice_lead < 0 or self.settle < 0:
+            raise ValueError('splice_lead and settle must not be negative')
+
+
+@dataclass(frozen=True)
+class WindowReport:
+    """One solve: from grid time t_root over ``steps`` steps."""
+    t_root: float
+    t_end: float
+    steps: int
+    status: str                 # 'success', 'infeasible', 'failed'
+    message: str
+    newton_iterations: int
+    solve_time: float           # s, wall time of the solve
+
+    @property
+    def ok(self) -> bool:
+        return self.status == 'success'
+
+    @property
+    def us_per_step(self) -> float:
+        return 1e6 * self.solve_time / max(self.steps, 1)
+
+
+@dataclass(frozen=True)
+class GoalReport:
+    """How an accepted goal was spliced in."""
+    t_splice: float
+    t_first: float              # when the plan reaches the goal's first point
+    t_end: float                # when it reaches the last one
+    transition: float | None    # s, transition inserted before a goal that started elsewhere
+    delay: float                # s, the goal runs this much later than its times say
+    note: str
+    check: WindowReport
+
+
+@dataclass
+class Counters:
+    windows: int = 0
+    failed_windows: int = 0
+    goals_accepted: int = 0
+    goals_refused: int = 0
+    solve_time: float = 0.0
+    steps: int = 0
+    newton_iterations: int = 0
+    max_window_time: float = 0.0
+
+
+class Planner:
+    """Receding-window inverse dynamics for one problem (see the module docstring)."""
+
+    def __init__(self, problem: Problem, config: PlannerConfig, *, t_now: float,
+                 start_outputs: Sequence[float] | None = None):
+        self.problem, self.config = problem, config
+        self.model = problem.model
+        self.layout = problem.sym.layout
+        self.dt = config.dt
+        self.options = Options(dt=config.dt, method=config.method)
+        self.k_bdf = METHODS[config.method]
+        self.need = max(self.k_bdf, PREDICTOR_DEPTH)
+        self.n_window = int(round(config.horizon / config.dt))
+        self.counters = Counters()
+        self.last_window: WindowReport | None = None
+        self.last_goal: GoalReport | None = None
+        self.last_error: str = ''
+        y0 = (self.default_outputs() if start_outputs is None
+              else np.asarray(start_outputs, dtype=float).ravel())
+        if y0.shape != (self.model.m,) or not np.all(np.isfinite(y0)):
+            raise ValueError(f'start_outputs must be {self.model.m} finite numbers '
+                             f'({", ".join(self.model.output_names)}), got {list(y0)}')
+        self.start_outputs = y0
+        k0 = self.grid_floor(t_now)
+        self.plan = Plan((-math.inf,), (Hold(y0),))
+        start = consistent_start(problem, Hold(y0, t0=k0 * self.dt), self.options)
+        # padded rest history: the window kernel state is then the same for every root
+        self._k0 = k0 - self.need + 1
+        self._rows = np.tile(start.z0, (self.need, 1))
+        self.k_root = k0
+        report = self._extend(k0, k0 + self.n_window)
+        if not report.ok:
+            raise ValueError(f'cannot hold the start outputs {list(y0)}: {report.message}')
+
+    # --- grid ------------------------------------------------------------------------------
+    def default_outputs(self) -> np.ndarray:
+        """The outputs of the model's nominal configuration (where it rests by default)."""
+        q = self.problem.nominal(np.zeros(self.model.m))
+        return self.problem.Phi(q)
+
+    def grid_floor(self, t: float) -> int:
+        x = t / self.dt
+        k = round(x)
+        return int(k) if abs(x - k) <= GRID_TOL else int(math.floor(x))
+
+    def grid_ceil(self, t: float) -> int:
+        x = t / self.dt
+        k = round(x)
+        return int(k) if abs(x - k) <= GRID_TOL else int(math.ceil(x))
+
+    @property
+    def k_last(self) -> int:
+        return self._k0 + len(self._rows) - 1
+
+    @property
+    def t_last(self) -> float:
+        return self.k_last * self.dt
+
+    def row(self, k: int) -> np.ndarray:
+        """The solution row at grid index k (clamped to the rows held)."""
+        i = min(max(k - self._k0, 0), len(self._rows) - 1)
+        return self._rows[i]
+
+    def sample(self, t: float) -> np.ndarray:
+        """The solution at time t: the row on the grid, linear in between."""
+        x = t / self.dt
+        k = round(x)
+        if abs(x - k) <= GRID_TOL:
+            return self.row(int(k)).copy()
+        k = int(math.floor(x))
+        a = x - k
+        return (1 - a) * self.row(k) + a * self.row(k + 1)
+
+    def window(self, t_from: float, stride: int = 1) -> tuple[np.ndarray, np.ndarray]:
+        """(grid indices, rows) of the plan from the grid time at or before t_from to the
+        end of the window, every ``stride`` rows (the last row always included)."""
+        k_from = min(max(self.grid_floor(t_from), self._k0), self.k_last)
+        ks = np.arange(k_from, self.k_last + 1, max(int(stride), 1))
+        if ks[-1] != self.k_last:
+            ks = np.append(ks, self.k_last)
+        return ks, self._rows[ks - self._k0]
+
+    # --- solving ---------------------------------------------------------------------------
+    def _solve(self, plan: Plan, k_start: int, k_end: int
+               ) -> tuple[WindowReport, np.ndarray]:
+        """Solve ``plan`` from the held row at k_start to k_end: (report, new rows)."""
+        i = k_start - self._k0
+        if i < self.need - 1 or i >= len(self._rows):
+            raise ValueError(f'no history at grid index {k_start} (rows {self._k0}..'
+                             f'{self.k_last})')
+        hist = self._rows[i - self.need + 1:i + 1]
+        state = State.from_rows(k_start * self.dt, hist, self.k_bdf, self.layout)
+        stepper = InverseStepper(self.problem, self.options, state)
+        steps = k_end - k_start
+        tic = time.perf_counter()
+        _, z, out = stepper.advance(_OnGrid(plan, self.dt), steps)
+        elapsed = time.perf_counter() - tic
+        if out.status == STATUS_OK and not np.all(np.isfinite(z)):
+            status, message = 'failed', 'non-finite values in the solution'
+        elif out.status == STATUS_OK:
+            status, message = 'success', f'solved {steps} steps'
+        else:
+            status = 'infeasible' if out.status == STATUS_MARGIN else 'failed'
+            message = stepper.message
+        report = WindowReport(t_root=k_start * self.dt, t_end=k_end * self.dt, steps=steps,
+                              status=status, message=message,
+                              newton_iterations=out.newton_iterations, solve_time=elapsed)
+        return report, z[:out.steps]
+
+    def _commit(self, k_start: int, new_rows: np.ndarray, keep_from: int) -> None:
+        """Rows: the held ones from ``keep_from`` (minus history) to k_start, then new_rows."""
+        lo = max(min(keep_from, k_start) - self.need + 1 - self._k0, 0)
+        hi = k_start - self._k0 + 1
+        self._rows = np.vstack([self._rows[lo:hi], new_rows])
+        self._k0 += lo
+
+    def _count(self, report: WindowReport) -> None:
+        c = self.counters
+        c.windows += 1
+        c.failed_windows += not report.ok
+        c.solve_time += report.solve_time
+        c.steps += report.steps
+        c.newton_iterations += report.newton_iterations
+        c.max_window_time = max(c.max_window_time, report.solve_time)
+        self.last_window = report
+
+    def _extend(self, k_root: int, k_end: int, *, full: bool = True) -> WindowReport:
+        """Solve from the root (``full``) or from the last held row (the rows between are
+        the same bit for bit either way: see the module docstring) up to k_end."""
+        k_start = min(k_root, self.k_last) if full else self.k_last
+        if k_start >= k_end:
+            report = WindowReport(t_root=k_root * self.dt, t_end=self.t_last, steps=0,
+                                  status='success', message='window already solved',
+                                  newton_iterations=0, solve_time=0.0)
+            self._commit(self.k_last, self._rows[:0], keep_from=k_root)
+            self.k_root = k_root
+            return report
+        report, rows = self._solve(self.plan, k_start, k_end)
+        self._count(report)
+        if report.ok:
+            self._commit(k_start, rows, keep_from=k_root)
+            self.k_root = k_root
+        return report
+
+    def replan(self, t_now: float) -> WindowReport:
+        """Re-root the window at the last grid time <= t_now and solve ``horizon`` on."""
+        k_root = max(self.grid_floor(t_now), self.k_root)
+        self.plan = self.plan.trimmed(k_root * self.dt - self.need * self.dt)
+        report = self._extend(k_root, k_root + self.n_window, full=self.config.full_resolve)
+        if not report.ok:
+            self.last_error = f'window from t={report.t_root:.6g} s: {report.message}'
+            self._stop(k_root)
+        return report
+
+    def _stop(self, k_root: int) -> None:
+        """After a failed window: bring the outputs to rest, if that can be solved."""
+        k_s = min(k_root, self.k_last)
+        t_s = k_s * self.dt
+        d = derivatives_at(self.plan, t_s, JOIN_ORDER)
+        T = STOP_TIME
+        for _ in range(TRANSITION_TRIES):
+            target = np.zeros_like(d)
+            target[0] = d[0] + d[1] * T / 2
+            plan = self.plan.spliced(t_s, [t_s, t_s + T], [Join(t_s, d, t_s + T, target),
+                                                          Hold(target[0])])
+            report, rows = self._solve(plan, k_s, k_s + max(self.n_window,
+                                                          self.grid_ceil(T + SETTLE)))
+            if report.ok:
+                self.plan = plan
+                self._commit(k_s, rows, keep_from=self.k_root)
+                self.last_error += f'; stopping at {np.round(target[0], 6).tolist()}'
+                return
+            T *= 2
+        self.last_error += '; no stop could be solved either: holding the last valid row'
+
+    # --- goals -----------------------------------------------------------------------------
+    def submit(self, goal: Goal, t_now: float) -> GoalReport:
+        """Splice ``goal`` into the plan (see the module docstring); GoalError if refused."""
+        try:
+            report = self._submit(goal, t_now)
+        except GoalError as exc:
+            self.refused(exc)
+            raise
+        self.counters.goals_accepted += 1
+        self.last_goal = report
+        return report
+
+    def refused(self, exc: Exception) -> None:
+        """Count a goal refused here or before it got here (e.g. a ragged message)."""
+        self.counters.goals_refused += 1
+        self.last_error = f'goal refused: {exc}'
+
+    def _submit(self, goal: Goal, t_now: float) -> GoalReport:
+        cfg = self.config
+        g = check_goal(goal, self.model.output_names)
+        earliest = t_now + cfg.splice_lead
+        start = t_now if g.start is None else g.start
+        k_s = max(self.grid_ceil(max(start, earliest)), self.k_root)
+        t_s = k_s * self.dt
+        notes = []
+        if g.start is not None and g.start < earliest:
+            notes.append(f'stamp {g.start - t_now:+.3g} s from now: spliced at now')
+        shape = goal_shape(g)                   # on time_from_start
+        t_first = start + g.time_from_start[0]
+        d_plan = derivatives_at(self.plan, t_s, JOIN_ORDER)
+        if t_first >= t_s + MIN_JOIN:
+            return self._try(g, t_s, k_s, shape, d_plan, shift=start, transition=None,
+                             notes=notes)
+        d_first = derivatives_at(shape, shape.t0, 2)
+        if self._matches(d_plan[:3], d_first):
+            return self._try(g, t_s, k_s, shape, d_plan, shift=t_s - shape.t0,
+                             transition=0.0, notes=notes + ['continues the plan'])
+        T = self._transition_guess(d_plan, g.positions[0])
+        last: GoalError | None = None
+        for _ in range(TRANSITION_TRIES):
+            try:
+                return self._try(g, t_s, k_s, shape, d_plan, shift=t_s + T - shape.t0,
+                                 transition=T, notes=list(notes))
+            except GoalError as exc:
+                last = exc
+                T *= 2
+        raise GoalError(f'{last} (also with transitions up to {T / 2:.3g} s)')
+
+    def _matches(self, d_plan: np.ndarray, d_first: np.ndarray) -> bool:
+        tol = self.config.match_tol
+        return bool(np.all(np.abs(d_plan - d_first) <= tol * (1.0 + np.abs(d_first))))
+
+    def _transition_guess(self, d_plan: np.ndarray, y_first: np.ndarray) -> float:
+        dist = float(np.max(np.abs(y_first - d_plan[0]) + np.abs(d_plan[1])))
+        # a rest-to-rest join of length T over a distance D peaks near 3 D / T^2 .. 6 D / T^2
+        T = math.sqrt(6.0 * dist / self.config.transition_accel)
+        return max(self.config.transition_time, self.dt * math.ceil(T / self.dt))
+
+    def _try(self, g: Goal, t_s: float, k_s: int, shape: Any, d_plan: np.ndarray, *,
+             shift: float, transition: float | None, notes: list[str]) -> GoalReport:
+        """Build the spliced plan, solve it through the goal, accept it or raise."""
+        cfg = self.config
+        single = len(g.time_from_start) == 1
+        goal_traj = Shifted(shape, shift)
+        t_first = goal_traj.t0
+        t_end = t_first if single else goal_traj.t_end
+        if transition == 0.0:               # continues the plan: no bridge
+            starts, pieces = [t_s], [goal_traj]
+        else:
+            d_goal = np.zeros_like(d_plan)
+            if single:
+                d_goal[0] = g.positions[0]
+            else:
+                d_goal[:] = derivatives_at(shape, shape.t0, JOIN_ORDER)
+            starts = [t_s, t_first]
+            pieces = [Join(t_s, d_plan, t_first, d_goal), goal_traj]
+        plan = self.plan.spliced(t_s, starts, pieces)
+        k_start = min(k_s, self.k_last)
+        k_goal_end = self.grid_ceil(t_end + cfg.settle)
+        k_end = max(k_s + self.n_window, k_goal_end)
+        k_end = min(k_end, k_start + self.grid_ceil(cfg.check_horizon))
+        report, rows = self._solve(plan, k_start, k_end)
+        if not report.ok:
+            raise GoalError(f'the solver cannot follow it: {report.message}')
+        if transition:
+            notes.append(f'its first point (time_from_start {g.time_from_start[0]:g} s) is '
+                         f'not where the plan is: transition of {transition:.3g} s inserted')
+        if k_goal_end > k_end:
+            notes.append(f'checked up to t={k_end * self.dt:.6g} s only (check_horizon)')
+        self.plan = plan
+        keep = min(len(rows), max(k_s - k_start, 0) + self.n_window)
+        self._commit(k_start, rows[:keep], keep_from=self.k_root)
+        delay = shift - (g.start if g.start is not None else 0.0) if transition is not None \
+            else 0.0
+        return GoalReport(t_splice=t_s, t_first=t_first, t_end=t_end,
+                          transition=transition or None, delay=float(delay),
+                          note='; '.join(notes) or 'joined', check=report)
+
+    # --- status ----------------------------------------------------------------------------
+    def summary(self) -> dict[str, Any]:
+        c = self.counters
+        w = self.last_window
+        return {
+            'windows': c.windows,
+            'failed_windows': c.failed_windows,
+            'goals_accepted': c.goals_accepted,
+            'goals_refused': c.goals_refused,
+            'last_window_ms': 1e3 * w.solve_time if w else 0.0,
+            'max_window_ms': 1e3 * c.max_window_time,
+            'mean_us_per_step': 1e6 * c.solve_time / max(c.steps, 1),
+            'full_window_ms': 1e3 * c.solve_time / max(c.steps, 1) * self.n_window,
+            'newton_iterations_per_step': c.newton_iterations / max(c.steps, 1),
+            'last_error': self.last_error,
+        }

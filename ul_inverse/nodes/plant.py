@@ -1,0 +1,394 @@
+"""plant: the simulated machine, closing the loop around the feedforward (issue 5).
+
+Integrates the model's forward dynamics M v' = Q (RK4 at ``rate``) with its own parameter
+set (so a model mismatch can be set: ``-p m:=110.0``), under u = u_ff + feedback
+(``config/gains.yaml``, ``gains.<input>.<name>:=[kp, kd]``). u_ff, q_d, v_d are the
+feedforward's ``control_plan``/``plan`` interpolated at the plant's time (falling back to
+the latest ``control``/``predicted_state``). Publishes ``joint_states``, ``outputs``,
+``applied_control`` every ``step_period``, ``visualization`` (the machine, drawn by
+:mod:`ul_inverse.nodes.markers`) and ``/clock`` with ``sim_time``.
+
+Simulated time (``sim_time:=true``): the plant owns the clock. It publishes /clock(t),
+waits until the feedforward has answered for t (a ``control`` stamped after the previous
+tick), advances one ``step_period`` and publishes the next tick: a lockstep that is
+deterministic and as fast as the two processes allow (``real_time_factor`` > 0 paces it).
+Without an answer within ``lockstep_timeout`` s (wall) it advances anyway and warns.
+
+    ul-inverse plant [SYSTEM] [--ros-args -p sim_time:=true -p m:=110.0 ...]
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from typing import Sequence
+
+USAGE_PARAMS = """parameters (--ros-args -p name:=value):
+  system              the machine; <model params> its parameters (the plant's own set)
+  rate                integration rate [Hz] (1000)
+  step_period         publish period and lockstep tick [s] (0.005)
+  sim_time            own the clock: publish /clock, lockstep with the feedforward (false)
+  lockstep_timeout    advance anyway after this long without an answer [s wall] (1.0)
+  real_time_factor    pace simulated time (0: as fast as possible) (0.0)
+  duration            stop after this much time [s] (0: run until stopped)
+  start_outputs       outputs at start (default: the model's nominal rest)
+  initial_offset      added to the start outputs (one per output), at equilibrium
+  initial_q_offset    added to the start coordinates (one per coordinate)
+  feedback            apply the feedback (true); false: feedforward only
+  visualization       the machine as markers on visualization (true)
+  wait_for_goals      with sim_time: start the clock once the feedforward has accepted
+                      this many goals (0: at once)
+  gains.<input>.<coordinate or output>   [kp, kd] (defaults: config/gains.yaml)"""
+
+
+RESEND_S = 0.2      # s (wall): a tick not answered by then is sent again
+
+
+def build_node(system: str | None):
+    import numpy as np
+    from rclpy.clock import Clock, ClockType
+    from rclpy.node import Node
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock as ClockMsg
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import JointTrajectory
+
+    from ..core.solver import Problem
+    from ..paths import config_dir
+    from . import messages as msgs
+    from .params import declare, declare_model, float_list, model_values
+    from .simulation import (PlanTable, PlantSim, default_gains, gain_targets,
+                             gains_from_mapping, initial_state)
+
+    class PlantNode(Node):
+        def __init__(self):
+            overrides = []
+            if system:
+                from rclpy.parameter import Parameter
+                overrides.append(Parameter('system', Parameter.Type.STRING, system))
+            super().__init__('plant', parameter_overrides=overrides)
+            model, values = declare_model(self)
+            self.model = model
+            self.problem = Problem(model, model_values(model, values))
+            self.nominal = Problem(model, {k: v for k, v in values.items()
+                                           if k in model.structural})
+            p = self._declare_settings()
+            self._make_sim(p)
+            self._make_io(p)
+            self.publish_state(self.t_ns, None)
+            self.get_logger().info(
+                f'{model.name}: start at outputs {np.round(self.sim.outputs(), 6).tolist()}, '
+                f'RK4 at {p["rate"]:g} Hz, tick {self.period_ns / 1e9:g} s, '
+                f'{"simulated time (lockstep)" if self.sim_time else "wall clock"}; '
+                f'gains {self.sim.gains.as_mapping(model)}')
+
+        def _make_sim(self, p: dict) -> None:
+            model, nominal = self.model, self.nominal
+            self.sim_time, self.lockstep = p['sim_time'], p['lockstep']
+            self.h = 1.0 / p['rate']
+            self.substeps = max(1, int(round(p['step_period'] / self.h)))
+            self.period_ns = int(round(self.substeps * self.h * 1e9))
+            self.timeout = p['lockstep_timeout']
+            self.rtf = p['real_time_factor']
+            self.duration_ns = int(round(p['duration'] * 1e9))
+            y0 = np.asarray(p['start_outputs'], float) if p['start_outputs'] else \
+                nominal.Phi(nominal.nominal(np.zeros(model.m)))
+            q0, v0, u0 = initial_state(self.problem, y0, output_offset=p['initial_offset'],
+                                       q_offset=p['initial_q_offset'])
+            gains = self._declare_gains(nominal, q0, u0)
+            if not p['feedback']:
+                gains = gains_from_mapping(model, {})
+            self.sim = PlantSim(self.problem, q0, v0, h=self.h, gains=gains)
+            self.hold_u, self.hold_q = u0, q0
+            now = 0 if self.sim_time else self.get_clock().now().nanoseconds
+            self.t0_ns = now - now % self.period_ns
+            self.t_ns = self.t0_ns
+            self.plan_x, self.plan_u = PlanTable(), PlanTable()
+            self.last_u: np.ndarray | None = None
+            self.last_qv: tuple | None = None
+            self.answered_ns = -1       # stamp of the latest control received
+            self.any_answer = False
+            # wall time the current tick was first sent, and last sent (re-sends)
+            self.tick_since = self.sent_at = self.wall0 = time.monotonic()
+            self.timeouts = 0
+            self.free_since: tuple[float, int] | None = None
+            self.clock_sent_ns = -1
+            self.done = self.failed = False
+            self.wait_for_goals = p['wait_for_goals'] if self.sim_time else 0
+            self.started = self.wait_for_goals == 0
+
+        def _make_io(self, p: dict) -> None:
+            self.markers = self._markers(p['visualization'])
+            self.pub_js = self.create_publisher(JointState, 'joint_states', 10)
+            self.pub_y = self.create_publisher(JointState, 'outputs', 10)
+            self.pub_u = self.create_publisher(JointState, 'applied_control', 10)
+            self.pub_clock = self.create_publisher(
+                ClockMsg, '/clock', QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+            latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
+            self.create_subscription(JointState, 'control', self.on_control, 10)
+            self.create_subscription(JointState, 'predicted_state', self.on_state, 10)
+            self.create_subscription(JointTrajectory, 'plan', self.on_plan, latched)
+            self.create_subscription(JointTrajectory, 'control_plan', self.on_control_plan,
+                                     latched)
+            if not self.started:
+                # the feedforward's latched status says when it has taken a goal (the goal
+                # message itself may come before this node has matched its sender)
+                self.create_subscription(DiagnosticArray, 'feedforward/status',
+                                         self.on_ff_status, latched)
+            steady = Clock(clock_type=ClockType.STEADY_TIME)
+            if self.sim_time:
+                self.create_timer(0.05, self.on_watchdog, clock=steady)
+            else:
+                self.create_timer(self.period_ns / 1e9, self.on_wall_timer)
+
+        def _declare_settings(self) -> dict:
+            m, n = self.model.m, self.model.n
+            d = {}
+            d['rate'] = declare(self, 'rate', 1000.0, 'integration rate [Hz]', low=1.0,
+                                high=1e6, read_only=True)
+            d['step_period'] = declare(self, 'step_period', 0.005, 'publish period and '
+                                       'lockstep tick [s] (a whole number of steps)',
+                                       low=1e-6, high=10.0, read_only=True)
+            d['sim_time'] = declare(self, 'sim_time', False, 'own the clock: publish /clock '
+                                    'and lockstep with the feedforward', read_only=True)
+            d['lockstep'] = declare(self, 'lockstep', True, 'with sim_time: wait for the '
+                                    'feedforward to answer each tick', read_only=True)
+            d['lockstep_timeout'] = declare(self, 'lockstep_timeout', 1.0, 'advance anyway '
+                                            'after this long without an answer [s wall]',
+                                            low=0.001, high=3600.0)
+            d['real_time_factor'] = declare(self, 'real_time_factor', 0.0, 'simulated seconds '
+                                            'per wall second (0: as fast as possible)',
+                                            low=0.0, high=1e6)
+            d['duration'] = declare(self, 'duration', 0.0, 'stop after this much simulated '
+                                    'time [s] (0: run until stopped)', low=0.0, high=1e9,
+                                    read_only=True)
+            d['start_outputs'] = float_list(declare(
+                self, 'start_outputs', [], 'outputs at start (default: the nominal rest)',
+                array_of=float, read_only=True))
+            d['initial_offset'] = float_list(declare(
+                self, 'initial_offset', [], f'added to the start outputs ({m} values; the '
+                'plant starts at rest in equilibrium there)', array_of=float, read_only=True))
+            d['initial_q_offset'] = float_list(declare(
+                self, 'initial_q_offset', [], f'added to the start coordinates ({n} values)',
+                array_of=float, read_only=True))
+            d['feedback'] = declare(self, 'feedback', True, 'apply the feedback gains',
+                                    read_only=True)
+            d['visualization'] = declare(self, 'visualization', True, 'publish the machine '
+                                         'as a MarkerArray on visualization (frame world)',
+                                         read_only=True)
+            d['wait_for_goals'] = declare(self, 'wait_for_goals', 0, 'with sim_time: start '
+                                          'the clock once feedforward/status reports this '
+                                          'many accepted goals (0: at once)', low=0,
+                                          high=1000000, read_only=True)
+            return d
+
+        def _markers(self, wanted: bool):
+            if not wanted:
+                return None
+            try:
+                from .markers import MarkerPublisher
+                return MarkerPublisher(self, self.model, self.problem.params)
+            except Exception as exc:        # drawing is optional: never stop the plant
+                self.get_logger().warning(f'no visualization: {exc}')
+                return None
+
+        def _declare_gains(self, nominal, q0, u0):
+            base = default_gains(nominal, config_dir(), q0, u0).as_mapping(self.model)
+            table = {}
+            for u_name in self.model.u_names:
+                table[u_name] = {}
+                for name in gain_targets(self.model):
+                    default = base.get(u_name, {}).get(name, [0.0, 0.0])
+                    value = declare(self, f'gains.{u_name}.{name}',
+                                    [float(x) for x in default],
+                                    f'[kp, kd] of {u_name} on {name}', dynamic=True)
+                    if not isinstance(value, list) or len(value) != 2:
+                        raise ValueError(f'gains.{u_name}.{name} must be [kp, kd], got '
+                                         f'{value!r}')
+                    value = float_list(value)
+                    if any(value):
+                        table[u_name][name] = value
+            return gains_from_mapping(self.model, table)
+
+        # --- inputs from the feedforward ----------------------------------------------
+        def _sec(self, ns) -> float:
+            return (np.asarray(ns, dtype=np.int64) - self.t0_ns) / 1e9
+
+        def on_control(self, msg) -> None:
+            ns, _, _, u = msgs.joint_state_arrays(msg, self.model.u_names)
+            if u is None:
+                return
+            self.last_u = u
+            self.answered_ns = max(self.answered_ns, ns)
+            self.any_answer = True
+            if self.sim_time:
+                self.try_advance()
+
+        def on_state(self, msg) -> None:
+            _, q, v, _ = msgs.joint_state_arrays(msg, self.model.q_names)
+            if q is not None and v is not None:
+                self.last_qv = (q, v)
+
+        def on_plan(self, msg) -> None:
+            a = msgs.trajectory_arrays(msg, self.model.q_names)
+            if a and a['positions'] is not None and a['velocities'] is not None:
+                self.plan_x.update(self._sec(a['t_ns']), a['positions'], a['velocities'])
+                if self.markers is not None:
+                    self.markers.desired_path = np.array([self.nominal.Phi(q)
+                                                          for q in a['positions']])
+
+        def on_control_plan(self, msg) -> None:
+            a = msgs.trajectory_arrays(msg, self.model.u_names)
+            if a and a['efforts'] is not None:
+                self.plan_u.update(self._sec(a['t_ns']), a['efforts'])
+
+        def on_ff_status(self, msg) -> None:
+            values = msgs.status_values(msg)
+            accepted = int(values.get('goals_accepted', '0') or 0)
+            if not self.started and accepted >= self.wait_for_goals:
+                self.started = True
+                self.wall0 = time.monotonic()   # real_time_factor counts from here
+                self.get_logger().info(f'the feedforward has accepted {accepted} goal(s): '
+                                       'starting the clock')
+                self.try_advance()
+
+        # --- time -----------------------------------------------------------------------
+        def answered(self) -> bool:
+            return self.answered_ns > self.t_ns - self.period_ns
+
+        def try_advance(self) -> None:
+            if self.done or not self.started or not self.answered():
+                return
+            if self.rtf > 0 and (self.t_ns - self.t0_ns) / 1e9 > \
+                    (time.monotonic() - self.wall0) * self.rtf:
+                return                  # paced: the watchdog comes back
+            self.advance()
+
+        def on_watchdog(self) -> None:
+            """Every 50 ms (wall): re-send a tick nobody answered, pace, or go on alone."""
+            if self.done:
+                return
+            now = time.monotonic()
+            if not self.started:
+                if now - self.sent_at > RESEND_S:
+                    self.publish_clock()
+                return
+            if not self.lockstep or self.answered():
+                self.free_since = None
+                self.try_advance()
+                if not self.lockstep:
+                    while not self.done and self.rtf == 0 and \
+                            time.monotonic() - now < 0.04:
+                        self.advance()
+                return
+            if not self.any_answer or now - self.tick_since <= self.timeout:
+                if now - self.sent_at > RESEND_S:
+                    self.publish_clock()   # the feedforward may have missed it (start-up)
+                return
+            # no answer within the timeout: go on at real time (plans held, or the last
+            # control) until the feedforward answers a tick again
+            if self.free_since is None:
+                self.free_since = (now, self.t_ns)
+                self.timeouts += 1
+                self.get_logger().warning(
+                    f'no control for t={self.t_ns / 1e9:.3f} s within {self.timeout:g} s: '
+                    f'going on at real time without ({self.timeouts} times)')
+            wall0, t0 = self.free_since
+            while not self.done and self.t_ns - t0 < (now - wall0) * 1e9:
+                self.advance()
+
+        def on_wall_timer(self) -> None:
+            now = self.get_clock().now().nanoseconds
+            while not self.done and self.t_ns + self.period_ns <= now:
+                self.advance()
+
+        # --- simulation -----------------------------------------------------------------
+        def references(self, t: np.ndarray):
+            """(u_ff, q_d, v_d) at the times t (N,): the plans, else the latest samples."""
+            N, n = len(t), self.model.n
+            x = self.plan_x.at_many(t)
+            u = self.plan_u.at_many(t)
+            if x is not None:
+                Qd, Vd = x
+            else:
+                q_d, v_d = self.last_qv if self.last_qv is not None else \
+                    (self.hold_q, np.zeros(n))
+                Qd, Vd = np.tile(q_d, (N, 1)), np.tile(v_d, (N, 1))
+            if u is not None:
+                U_ff = u[0]
+            else:
+                U_ff = np.tile(self.last_u if self.last_u is not None else self.hold_u, (N, 1))
+            return U_ff, Qd, Vd
+
+        def advance(self) -> None:
+            t = (self.t_ns - self.t0_ns) / 1e9
+            U_ff, Qd, Vd = self.references(t + self.h * np.arange(self.substeps))
+            try:
+                _, U = self.sim.advance(U_ff, Qd, Vd)
+            except FloatingPointError as exc:
+                self.get_logger().error(f'{exc}: stopping')
+                self.done = self.failed = True
+                return
+            self.pub_u.publish(msgs.joint_state(self.t_ns, self.model.u_names, effort=U[0]))
+            self.t_ns += self.period_ns
+            self.publish_state(self.t_ns, U[-1])
+            if self.duration_ns and self.t_ns - self.t0_ns >= self.duration_ns:
+                self.done = True
+                self.get_logger().info(f'ran {self.duration_ns / 1e9:g} s: done'
+                                       + (f' ({self.timeouts} lockstep timeouts)'
+                                          if self.timeouts else ''))
+            if self.sim_time:
+                self.publish_clock()
+
+        def publish_clock(self) -> None:
+            self.sent_at = time.monotonic()
+            if self.t_ns != self.clock_sent_ns:
+                self.tick_since, self.clock_sent_ns = self.sent_at, self.t_ns
+            self.pub_clock.publish(ClockMsg(clock=msgs.time_msg(self.t_ns)))
+
+        def publish_state(self, ns: int, u) -> None:
+            q, v = self.sim.q, self.sim.v
+            self.pub_js.publish(msgs.joint_state(ns, self.model.q_names, position=q,
+                                                 velocity=v))
+            self.pub_y.publish(msgs.joint_state(ns, self.model.output_names,
+                                                position=self.sim.outputs()))
+            if self.markers is not None:
+                try:
+                    self.markers.publish(q, ns)
+                except Exception as exc:
+                    self.get_logger().warning(f'visualization off: {exc}')
+                    self.markers = None
+            if self.sim_time and ns == self.t0_ns:
+                self.publish_clock()
+
+    return PlantNode
+
+
+def parse(argv: Sequence[str]):
+    parser = argparse.ArgumentParser(
+        prog='ul-inverse plant', formatter_class=argparse.RawDescriptionHelpFormatter,
+        description='The plant simulator: forward dynamics under feedforward + feedback.',
+        epilog=USAGE_PARAMS)
+    parser.add_argument('system', nargs='?', help='shortcut for -p system:=SYSTEM')
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from .common import ros_session, spin, split_ros_args
+    argv = list(sys.argv[1:] if argv is None else argv)
+    own, ros_args = split_ros_args(argv)
+    args = parse(own).parse_args(own)
+    with ros_session(ros_args, program='plant') as stop:
+        node_cls = build_node(args.system)
+        try:
+            node = node_cls()
+        except Exception as exc:
+            print(f'plant: {exc}', file=sys.stderr)
+            return 2
+        try:
+            spin([node], stop, until=lambda: node.done)
+        finally:
+            node.destroy_node()
+    return 1 if node.failed else 0
