@@ -16,8 +16,10 @@ deterministic function of the clock and the goals; otherwise timers on the wall 
 from __future__ import annotations
 
 import argparse
+import queue
 import math
 import sys
+import threading
 import time
 from typing import Sequence
 
@@ -36,6 +38,14 @@ USAGE_PARAMS = """parameters (--ros-args -p name:=value):
 
 
 SEEN = 32          # goals remembered to take a goal arriving on both readers once
+
+
+GIL_SWITCH_S = 0.0005    # s: how soon the control timer gets the interpreter back
+
+
+def rclpy_ok() -> bool:
+    import rclpy
+    return rclpy.ok()
 
 
 def build_node(system: str | None):
@@ -132,6 +142,14 @@ def build_node(system: str | None):
                                          QoSProfile(depth=10,
                                                     reliability=ReliabilityPolicy.RELIABLE))
             else:
+                # wall clock: the control timer only publishes from a snapshot of the plan;
+                # replans and goals run in a worker thread, so that a long solve never
+                # delays a control message (the compiled kernel releases the GIL)
+                sys.setswitchinterval(GIL_SWITCH_S)
+                self.jobs: queue.Queue = queue.Queue()
+                self.snap = self.planner.snapshot()
+                self.worker = threading.Thread(target=self._work, name='planner', daemon=True)
+                self.worker.start()
                 self.create_timer(1.0 / p['publish_rate'], self.on_timer)
             self.create_timer(1.0 / p['status_rate'], self.on_status_timer,
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -186,7 +204,30 @@ def build_node(system: str | None):
             self.tick(t)
 
         def on_timer(self) -> None:
-            self.tick(self._now())
+            t = self._now()
+            if t >= self.next_replan - 1e-9:
+                self.jobs.put(('replan', t))
+                self.next_replan = t + self.replan_period
+            k0, rows = self.snap
+            k = int(round(t / self.planner.dt))
+            self._publish_row(k, rows[min(max(k - k0, 0), len(rows) - 1)])
+
+        def _work(self) -> None:
+            """The planner's thread (wall clock): replans and goals, one at a time."""
+            while rclpy_ok():
+                try:
+                    job = self.jobs.get(timeout=0.2)
+                except queue.Empty:
+                    continue
+                try:
+                    if job[0] == 'replan':
+                        self.replan(job[1])
+                    else:
+                        self._on_goal(job[1], job[2])
+                except Exception as exc:        # keep planning; say what happened
+                    self.level, self.message = 'error', f'{type(exc).__name__}: {exc}'
+                    self.get_logger().error(self.message)
+                self.snap = self.planner.snapshot()
 
         def tick(self, t: float) -> None:
             if t >= self.next_replan - 1e-9:
@@ -196,6 +237,12 @@ def build_node(system: str | None):
 
         # --- callbacks: messages -> arrays -> core -> messages --------------------------
         def on_goal(self, msg, info) -> None:
+            if self.sim:
+                self._on_goal(msg, info)
+            else:
+                self.jobs.put(('goal', msg, info))
+
+        def _on_goal(self, msg, info) -> None:
             received = time.perf_counter()
             digest = msgs.goal_digest(msg)
             key = (digest, int(info.get('source_timestamp', 0)) if isinstance(info, dict)
@@ -241,6 +288,11 @@ def build_node(system: str | None):
             k = self.planner.grid_floor(t) if self.sim else int(round(t / self.planner.dt))
             z = self.planner.row(k)
             if not np.all(np.isfinite(z)):      # never published (the planner keeps none)
+                return
+            self._publish_row(k, z)
+
+        def _publish_row(self, k: int, z) -> None:
+            if not np.all(np.isfinite(z)):
                 return
             L = self.problem.sym.layout
             ns = self.axis.grid_ns(k)

@@ -373,6 +373,10 @@ class Planner:
     def t_last(self) -> float:
         return self.k_last * self.dt
 
+    def snapshot(self) -> tuple[int, np.ndarray]:
+        """(grid index of the first row, rows): a consistent view for another thread."""
+        return self._k0, self._rows
+
     def row(self, k: int) -> np.ndarray:
         """The solution row at grid index k (clamped to the rows held)."""
         i = min(max(k - self._k0, 0), len(self._rows) - 1)
