@@ -1,11 +1,12 @@
 # aircraft defaults (MODELS.md section 5; Navion, Nelson: Flight Stability and Automatic
 # Control, sea level, V0 = 53.64 m/s). Usable as --params for ul-inverse and as
 # --ros-args --params-file. control_forces: false is the inverse model (the control
-# surfaces make moments only, p = 2); true is the plant (CLde, CYdr included, p = 4).
+# surfaces make moments only, p = 2); true is the plant (CLde, CYdr included, p = 4). It is
+# left out here so that each node takes its own default: the feedforward (and analyze,
+# solve) false, the plant node true (the full model; -p control_forces:=false to change).
 /**:
   ros__parameters:
     system: aircraft
-    control_forces: false
     m: 1247.4           # kg
     Ix: 1420.9          # kg m^2
     Iy: 4067.5          # kg m^2

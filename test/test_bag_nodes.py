@@ -18,18 +18,23 @@ def test_ros_arguments_are_split_from_our_own():
     assert ros == ['--ros-args', '-r', '__ns:=/x', '--ros-args', '-p', 'use_sim_time:=true']
 
 
-def test_discovery_defaults_to_localhost():
+def test_discovery_defaults_to_localhost_with_the_quick_discovery_profile():
     env: dict[str, str] = {}
     prepare_environment(env)
-    assert env == {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
+    assert env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
+    assert env['FASTRTPS_DEFAULT_PROFILES_FILE'].endswith('config/fastdds_discovery.xml')
+    assert os.path.isfile(env['FASTRTPS_DEFAULT_PROFILES_FILE'])
 
 
 @pytest.mark.parametrize('key, value', [('ROS_AUTOMATIC_DISCOVERY_RANGE', 'SUBNET'),
-                                        ('ROS_LOCALHOST_ONLY', '0')])
+                                        ('ROS_LOCALHOST_ONLY', '0'),
+                                        ('FASTRTPS_DEFAULT_PROFILES_FILE', '/my/profiles.xml'),
+                                        ('FASTDDS_DEFAULT_PROFILES_FILE', '/my/profiles.xml')])
 def test_a_discovery_setting_of_the_user_is_kept(key, value):
     env = {key: value}
     prepare_environment(env)
-    assert env == {key: value}
+    assert env[key] == value
+    assert ('FASTRTPS_DEFAULT_PROFILES_FILE' in env) == (key != 'FASTDDS_DEFAULT_PROFILES_FILE')
 
 
 @pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM])
@@ -48,7 +53,8 @@ def test_the_recorder_defaults_to_the_loop_topics():
     assert build_parser().parse_args([]).topics == []
     assert DEFAULT_TOPICS == ('desired_outputs', 'control', 'predicted_state', 'plan',
                               'control_plan', 'joint_states', 'outputs', 'applied_control',
-                              'feedforward/status', 'visualization', '/clock')
+                              'feedforward/status', 'plant/status', 'visualization',
+                              '/clock')
 
 
 def test_replay_selects_topics_by_relative_or_absolute_name():

@@ -417,6 +417,11 @@ def test_after_sigkill_recover_gets_back_all_but_at_most_the_last_second(tmp_pat
     assert numbers == list(range(len(numbers)))          # a prefix, nothing missing
     assert len(numbers) == messages_before_the_break(bag)
     sent_long_before = [i for _, i, t in published(tmp_path) if t < killed_at - 1_000_000_000]
+    sent_before = [i for _, i, t in published(tmp_path) if t < killed_at]
+    sent_at = {i: t for _, i, t in published(tmp_path)}
+    lost_s = (killed_at - sent_at[len(numbers)]) / 1e9 if len(numbers) in sent_at else 0.0
+    print(f'SIGKILL after {len(sent_before)} messages: {len(numbers)} recovered; lost what '
+          f'was sent in the last {lost_s:.2f} s')
     assert len(numbers) >= len(sent_long_before) > 0
     assert sum(mcap_counts(fixed).values()) == len(numbers)
 

@@ -45,6 +45,9 @@ class Scenario:
     initial_offset: tuple[float, ...] = ()
     links: int | None = None
     note: str = ''
+    ff_params: dict = field(default_factory=dict)   # feedforward settings (dt, horizon, ...)
+    track_from: float = TRACK_FROM                  # s, tracking error counted from here
+    tracked: tuple[int, ...] | None = None          # outputs in the tracking error (None: all)
 
 
 def scenario(system: str, links: int | None = None) -> Scenario:
@@ -65,6 +68,23 @@ def scenario(system: str, links: int | None = None) -> Scenario:
                         plant_params={'m': [1.1, 1.1]}, initial_offset=(0.1, 0.0), links=2,
                         note='link masses +10 %, link 1 0.1 rad off at start')
     from .paths import example_trajectory
+    if system == 'ship':
+        # under way at 3 m/s: the lane change at 3 -> 4 m/s; slow dynamics, so 10 ms steps
+        return Scenario(system, file=str(example_trajectory(system)),
+                        plant_params={'T_surge': 55.0, 'rate': 100.0, 'step_period': 0.1},
+                        initial_offset=(0.0, 1.0), track_from=30.0,
+                        ff_params={'dt': 0.01, 'horizon': 10.0, 'replan_period': 0.5,
+                                   'plan_step': 0.1, 'check_horizon': 200.0},
+                        note='the lane change under way, T_surge +10 %, 1 m to starboard '
+                             'at start')
+    if system == 'aircraft':
+        # the plant flies the full model (control_forces, its default) with 10 % more drag
+        return Scenario(system, file=str(example_trajectory(system)),
+                        plant_params={'control_forces': True, 'CD0': 0.055,
+                                      'step_period': 0.02},
+                        tracked=(0, 1, 2), ff_params={'plan_step': 0.02},
+                        note='the climbing sidestep from trim; plant: the full model '
+                             '(control surface forces), drag CD0 +10 %')
     example = example_trajectory(system)
     if example is None:
         raise ValueError(f'no demo scenario for {system!r} (and no config/{system}_example.csv)')
@@ -100,12 +120,15 @@ def read_run(bag: str | Path, model) -> dict[str, Any]:
     names = {'u': list(model.u_names), 'q': list(model.q_names), 'y': list(model.output_names)}
     rows: dict[str, list] = {k: [] for k in wanted}
     status: list[dict[str, str]] = []
+    plant_status: list[dict[str, str]] = []
     goals: list[Any] = []
     with BagReader(bag) as reader:
         for m in reader.messages():
             if m.topic in wanted:
                 msg = decode(m.data, m.type)
                 kind, *fields_ = wanted[m.topic]
+                if not set(names[kind]) <= set(msg.name):
+                    continue        # not this loop's (another run heard on the same domain)
                 idx = [list(msg.name).index(n) for n in names[kind]]
                 rows[m.topic].append([_stamp(msg)] + [np.asarray(getattr(msg, f))[idx]
                                                       for f in fields_])
@@ -113,9 +136,14 @@ def read_run(bag: str | Path, model) -> dict[str, Any]:
                 msg = decode(m.data, m.type)
                 if msg.status:
                     status.append({kv.key: kv.value for kv in msg.status[0].values})
+            elif m.topic == '/plant/status':
+                msg = decode(m.data, m.type)
+                if msg.status:      # '_stamp': the plant's time of the report [s]
+                    plant_status.append({'_stamp': repr(_stamp(msg)),
+                                         **{kv.key: kv.value for kv in msg.status[0].values}})
             elif m.topic == '/desired_outputs':
                 goals.append(decode(m.data, m.type))
-    out: dict[str, Any] = {'status': status, 'goals': goals}
+    out: dict[str, Any] = {'status': status, 'plant_status': plant_status, 'goals': goals}
     for topic, (kind, *fields_) in wanted.items():
         data = sorted(rows[topic], key=lambda r: r[0])
         t = np.array([r[0] for r in data])
@@ -126,8 +154,10 @@ def read_run(bag: str | Path, model) -> dict[str, Any]:
     return out
 
 
-def tracking(problem, run: dict[str, Any], t_from: float) -> dict[str, float]:
-    """Measured outputs vs Phi(q_d) at the same stamps, from t_from on."""
+def tracking(problem, run: dict[str, Any], t_from: float,
+             outputs: Sequence[int] | None = None) -> dict[str, float]:
+    """Measured outputs vs Phi(q_d) at the same stamps, from t_from on (``outputs``: the
+    indices of the outputs in the error norm, None: all; e.g. the aircraft's CG only)."""
     pred, outs = run['predicted_state'], run['outputs']
     common, i_p, i_o = np.intersect1d(np.round(pred.t, 6), np.round(outs.t, 6),
                                       return_indices=True)
@@ -135,7 +165,8 @@ def tracking(problem, run: dict[str, Any], t_from: float) -> dict[str, float]:
         raise ValueError('no common stamps between predicted_state and outputs')
     y_d = np.array([problem.Phi(q) for q in pred.values['position'][i_p]])
     y = outs.values['position'][i_o]
-    err = np.linalg.norm(y - y_d, axis=1)
+    cols = slice(None) if outputs is None else list(outputs)
+    err = np.linalg.norm((y - y_d)[:, cols], axis=1)
     sel = common >= t_from
     return {'rms': float(np.sqrt(np.mean(err[sel] ** 2))) if sel.any() else math.nan,
             'max': float(err[sel].max()) if sel.any() else math.nan,
@@ -143,12 +174,14 @@ def tracking(problem, run: dict[str, Any], t_from: float) -> dict[str, float]:
             'y': y, 'y_d': y_d}
 
 
-def plot_run(path: str | Path, model, problem, run: dict[str, Any], title: str) -> str:
-    """Three panels: outputs desired vs actual, inputs feedforward vs applied, states."""
+def plot_run(path: str | Path, model, problem, run: dict[str, Any], title: str,
+             tracked: Sequence[int] | None = None) -> str:
+    """Four panels: outputs desired vs actual, the tracking error (of the ``tracked``
+    outputs, None: all), inputs feedforward vs applied, states."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    tr = tracking(problem, run, 0.0)
+    tr = tracking(problem, run, 0.0, tracked)
     fig, axes = plt.subplots(4, 1, figsize=(9, 12), sharex=True)
     colors = plt.rcParams['axes.prop_cycle'].by_key()['color']
     for j, name in enumerate(model.output_names):
@@ -159,12 +192,18 @@ def plot_run(path: str | Path, model, problem, run: dict[str, Any], title: str) 
     axes[1].semilogy(tr['t'], np.maximum(tr['err'], 1e-9), 'k-')
     axes[1].set_ylabel('|y - y_d|')
     ff, ap = run['control'], run['applied_control']
+    # inputs of very different sizes (a rudder in rad, a thrust in N): each over its peak
+    peaks = np.max(np.abs(ff.values['effort']), axis=0) if len(ff.t) else np.ones(model.m)
+    peaks = np.where(peaks > 0, peaks, 1.0)
+    scaled = peaks.max() > 100 * peaks.min()
     for j, name in enumerate(model.u_names):
         c = colors[j % len(colors)]
-        axes[2].plot(ff.t, ff.values['effort'][:, j], '--', color=c, label=f'{name} feedforward')
-        axes[2].plot(ap.t, ap.values['effort'][:, j], '-', color=c, alpha=0.7,
-                     label=f'{name} applied')
-    axes[2].set_ylabel('inputs')
+        k, unit = (1.0 / peaks[j], f' / {peaks[j]:.3g}') if scaled else (1.0, '')
+        axes[2].plot(ff.t, k * ff.values['effort'][:, j], '--', color=c,
+                     label=f'{name}{unit} feedforward')
+        axes[2].plot(ap.t, k * ap.values['effort'][:, j], '-', color=c, alpha=0.7,
+                     label=f'{name}{unit} applied')
+    axes[2].set_ylabel('inputs' + (' (each over its peak)' if scaled else ''))
     pr, js = run['predicted_state'], run['joint_states']
     for j, name in enumerate(model.q_names):
         c = colors[j % len(colors)]
@@ -201,11 +240,13 @@ def run_loop(sc: Scenario, bag: Path, *, sim_duration: float | None = None,
              ff_params: dict | None = None, plant_params: dict | None = None,
              goal_at: float = GOAL_AT, early_goals: Sequence[list[str]] = (),
              extra_goals: Sequence[tuple[float, list[str]]] = (),
-             log_dir: Path | None = None, timeout: float = 90.0) -> RunResult:
+             log_dir: Path | None = None, timeout: float = 90.0,
+             env: dict | None = None, wrap: dict | None = None) -> RunResult:
     """One run: feedforward + plant (+ mismatch, offset) + recorder, the scenario's goal at
     ``goal_at`` (simulated s), ``early_goals`` (goal command arguments, sent before the
     clock starts) and ``extra_goals`` ((wall delay, goal arguments) once it runs); returns
-    when the plant has simulated ``sim_duration`` s and everything has stopped."""
+    when the plant has simulated ``sim_duration`` s and everything has stopped. ``env``
+    and ``wrap`` go to :class:`ul_inverse.loop.Loop` (e.g. the processes on two hosts)."""
     from .loop import Loop, LoopError, ros_args
     from .core.models import get_model
     model = get_model(sc.system, {'links': sc.links} if sc.links else {})
@@ -231,13 +272,20 @@ def run_loop(sc: Scenario, bag: Path, *, sim_duration: float | None = None,
           **sc.plant_params, **(plant_params or {})}
     if sc.initial_offset:
         pl['initial_offset'] = [float(x) for x in sc.initial_offset]
+    ff = {**ff, **{k: v for k, v in sc.ff_params.items() if k not in ff}}
     if sc.file and 'start_outputs' not in ff:
         from .core.files import read_trajectory
-        y0 = read_trajectory(sc.file, model.output_names).y[0]
+        data = read_trajectory(sc.file, model.output_names)
+        y0, yd0 = data.y[0], file_start_velocity(data)
+        if yd0 is not None:
+            # a file that starts in motion: the plan moves so that it is at the first row
+            # when the goal starts (it then continues the plan), and so does the plant
+            y0 = y0 - yd0 * goal_at
+            ff['start_velocity'] = pl['start_velocity'] = [float(x) for x in yd0]
         ff['start_outputs'] = pl['start_outputs'] = [float(x) for x in y0]
     bag = Path(bag)
     bag.parent.mkdir(parents=True, exist_ok=True)
-    with Loop(log_dir) as loop:
+    with Loop(log_dir, env=env, wrap=wrap) as loop:
         try:
             return _run(loop, sc, bag, goal_args, early_goals, extra_goals, ff, pl, timeout,
                         sim_duration)
@@ -297,6 +345,18 @@ def _accepted(loop, name: str, timeout: float = 45.0) -> None:
         raise LoopError(f'{name} was not accepted:\n{loop.tail(name)}')
 
 
+def file_start_velocity(data) -> np.ndarray | None:
+    """The rates at the first row of a trajectory file (as the goal reads it), or None where
+    it starts at rest; rates below 1e-9 of the largest are taken as 0."""
+    from .core.trajectory import derivatives_at
+    traj = data.trajectory()
+    yd = derivatives_at(traj, traj.t0, 1)[1]
+    top = float(np.max(np.abs(yd)))
+    if top <= 1e-9 * (1.0 + float(np.max(np.abs(data.y[0])))):
+        return None
+    return np.where(np.abs(yd) > 1e-9 * top, yd, 0.0)
+
+
 def status_summary(run: dict[str, Any]) -> dict[str, str]:
     return run['status'][-1] if run['status'] else {}
 
@@ -340,17 +400,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(rest, file=sys.stderr)
         raise CliError(f'demo: {first}', 1) from exc
     run = read_run(res.bag, model)
-    tr = tracking(problem, run, TRACK_FROM)
+    tr = tracking(problem, run, sc.track_from, sc.tracked)
+    tracked = ', '.join(model.output_names[j] for j in
+                        (sc.tracked if sc.tracked is not None else range(model.m)))
     png = plot_run(bag.with_suffix('.png'), model, problem, run,
-                   f'{name}: {sc.note}\ntracking error after {TRACK_FROM:g} s: RMS '
-                   f'{tr["rms"]:.3g}, max {tr["max"]:.3g} (output units)')
+                   f'{name}: {sc.note}\ntracking error ({tracked}) after {sc.track_from:g} s: RMS '
+                   f'{tr["rms"]:.3g}, max {tr["max"]:.3g} (output units)', sc.tracked)
     st = status_summary(run)
     ff, ap = run['control'], run['applied_control']
     sim_s = float(run['outputs'].t[-1] - run['outputs'].t[0]) if len(run['outputs'].t) else 0.0
     print(f'demo: {sim_s:.2f} s simulated; {res.wall:.1f} s wall from the first process to '
           f'the end (lockstep over DDS)')
-    print(f'demo: tracking |y - y_d| after {TRACK_FROM:g} s: RMS {tr["rms"]:.3g}, max '
-          f'{tr["max"]:.3g}, at the end {tr["final"]:.3g} ({", ".join(model.output_names)})')
+    print(f'demo: tracking |y - y_d| after {sc.track_from:g} s: RMS {tr["rms"]:.3g}, max '
+          f'{tr["max"]:.3g}, at the end {tr["final"]:.3g} ({tracked})')
     print(f'demo: feedforward peak |u| ' + ', '.join(
         f'{n} {np.max(np.abs(ff.values["effort"][:, j])):.4g}' for j, n in enumerate(model.u_names))
         + '; feedback peak |u - u_ff| ' + ', '.join(

@@ -6,6 +6,10 @@ announcements of ``config/fastdds_discovery.xml``), and the processes it started
 logs to its own file. Leaving the ``with`` block stops every process it
 started: SIGINT, then SIGTERM, then SIGKILL, each by its own pid.
 
+``wrap`` runs processes under a command prefix, e.g. ``ip netns exec HOST`` to put them on
+another (emulated) host (test/test_cross_host.py); ``ip netns exec`` execs the command, so
+the pid is still the node's own.
+
 No ROS import here: the processes are ``python -m ul_inverse.cli <subcommand> ...``.
 """
 from __future__ import annotations
@@ -99,7 +103,8 @@ class Loop:
     """Processes of one run, in one private ROS domain."""
 
     def __init__(self, log_dir: str | Path | None = None, *, env: Mapping[str, str] | None = None,
-                 python: str = sys.executable):
+                 python: str = sys.executable,
+                 wrap: Mapping[str, Sequence[str]] | None = None):
         self.domain_id, self._lock = reserve_domain_id()
         self.log_dir = Path(log_dir or tempfile.mkdtemp(prefix='ul_inverse-loop-'))
         self.log_dir.mkdir(parents=True, exist_ok=True)
@@ -113,6 +118,8 @@ class Loop:
         if profile is not None and 'FASTRTPS_DEFAULT_PROFILES_FILE' not in self.env:
             self.env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(profile)
         self.env.update(env or {})
+        # process name (or its name without a trailing number, or '*') -> command prefix
+        self.wrap = {k: [str(a) for a in v] for k, v in (wrap or {}).items()}
         self.procs: dict[str, Proc] = {}
         self.cpu: dict[str, float] = {}     # s of CPU (user + system), last sample
         self._sampling = threading.Event()
@@ -147,7 +154,8 @@ class Loop:
             raise LoopError(f'{name} is already running')
         log = self.log_dir / f'{name}.log'
         out = open(log, 'w')
-        cmd = [self.python, '-m', 'ul_inverse.cli', *[str(a) for a in args]]
+        cmd = [*self.prefix(name), self.python, '-m', 'ul_inverse.cli',
+               *[str(a) for a in args]]
         out.write('$ ' + ' '.join(cmd) + '\n')
         out.flush()
         popen = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env=self.env,
@@ -156,6 +164,14 @@ class Loop:
         proc = Proc(name, popen, log, time.monotonic())
         self.procs[name] = proc
         return proc
+
+    def prefix(self, name: str) -> list[str]:
+        """The command prefix ``name`` runs under (``wrap``): by its name, its name without
+        a trailing number (goal2 -> goal), or '*'; none by default."""
+        for key in (name, name.rstrip('0123456789'), '*'):
+            if key in self.wrap:
+                return list(self.wrap[key])
+        return []
 
     def wait(self, name: str, timeout: float) -> int:
         """Wait for ``name`` to end by itself; LoopError (with its log) if it does not."""

@@ -5,14 +5,19 @@
 2. inputs: feedforward (``control``) vs applied (``applied_control``), efforts;
 3. states: measured ``joint_states`` positions (and ``predicted_state``, dashed).
 
-Messages are decoded from the bag's own schemas (mcap_ros2), so no ROS is needed. Time
-of a message: its header stamp, or when that is zero its receive time (on the simulated
-clock when the bag has ``/clock``); the axis starts at the earliest time plotted.
+Messages are decoded with rosbags from the bag's own schemas (the ROS 2 Jazzy types when a
+schema cannot be parsed), so no ROS is needed; a message that does not decode is skipped
+with a warning, never the plot. Time of a message: its header stamp, or when that is zero
+its receive time (on the simulated clock when the bag has ``/clock``); the axis starts at
+the earliest time plotted. Desired outputs: the goals the feedforward accepted (its
+``feedforward/status`` names them), with the model's output names only.
 """
 from __future__ import annotations
 
 import bisect
+import hashlib
 import os
+import sys
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,6 +29,7 @@ from .reader import BagReader
 PLOTTED = ('desired_outputs', 'plan', 'outputs', 'control', 'applied_control', 'joint_states',
            'predicted_state')
 CLOCK = '/clock'
+STATUS = 'feedforward/status'
 _NS = 1e-9
 
 
@@ -62,23 +68,79 @@ def _stamp(msg: Any) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
-def _decoders(reader: BagReader):
-    from mcap.records import Schema
-    from mcap_ros2.decoder import DecoderFactory
-    factory = DecoderFactory()
-    out = {}
-    ids = {name: k + 1 for k, name in enumerate(sorted(reader.definitions))}
-    for name, topic in reader.topics.items():
-        definition = reader.definitions.get(topic.type)
-        if definition is None:
+def _typestores(reader: BagReader):
+    """(the bag's own types, rosbags' ROS 2 Jazzy types): rosbags typestores."""
+    from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+    own = get_typestore(Stores.EMPTY)
+    for msgtype, definition in sorted(reader.definitions.items()):
+        if definition.encoding != 'ros2msg':
             continue
-        # the factory caches decoders by schema id: one id per type
-        schema = Schema(id=ids[topic.type], name=topic.type, encoding=definition.encoding,
-                        data=definition.text.encode())
-        decoder = factory.decoder_for(topic.serialization_format, schema)
-        if decoder is not None:
-            out[name] = decoder
+        try:
+            types = get_types_from_msg(definition.text, msgtype)
+            own.register({k: v for k, v in types.items() if k not in own.types})
+        except Exception as exc:    # a schema rosbags cannot parse: the built-in types
+            print(f'plot: {msgtype}: schema not parsed ({exc}); using the Jazzy type',
+                  file=sys.stderr)
+    return own, get_typestore(Stores.ROS2_JAZZY)
+
+
+def _decoders(reader: BagReader):
+    """Per topic: CDR bytes -> message (rosbags), or None for a message that does not
+    decode (warned once per topic)."""
+    stores = _typestores(reader)
+    out = {}
+    for name, topic in reader.topics.items():
+        if topic.serialization_format != 'cdr':
+            continue
+        store = next((st for st in stores if topic.type in st.types), None)
+        if store is not None:
+            out[name] = _Decoder(name, topic.type, store)
     return out
+
+
+class _Decoder:
+    def __init__(self, topic: str, msgtype: str, store: Any) -> None:
+        self.topic, self.msgtype, self.store, self.failed = topic, msgtype, store, 0
+
+    def __call__(self, data: bytes) -> Any:
+        try:
+            return self.store.deserialize_cdr(data, self.msgtype)
+        except Exception as exc:
+            self.failed += 1
+            if self.failed == 1:
+                print(f'plot: {self.topic}: a message does not decode as {self.msgtype} '
+                      f'({type(exc).__name__}: {exc}); skipping such messages',
+                      file=sys.stderr)
+            return None
+
+
+def goal_digest(msg: Any) -> str:
+    """:func:`ul_inverse.nodes.messages.goal_digest` of a decoded goal (any decoder)."""
+    def ns(t: Any) -> int:
+        return int(t.sec) * 1_000_000_000 + int(t.nanosec)
+    h = hashlib.sha1()
+    h.update(repr(([str(n) for n in msg.joint_names], ns(msg.header.stamp))).encode())
+    for p in msg.points:
+        h.update(repr((ns(p.time_from_start), [float(x) for x in p.positions],
+                       [float(x) for x in p.velocities],
+                       [float(x) for x in p.accelerations])).encode())
+    return h.hexdigest()[:12]
+
+
+def accepted_goals(reader: BagReader, decoders: dict) -> set[str] | None:
+    """Digests of the goals the feedforward's status reports as accepted; None if the bag
+    has no such status."""
+    name = _match(reader, STATUS)
+    if name is None or name not in decoders:
+        return None
+    found: set[str] = set()
+    for m in reader.messages([name]):
+        msg = decoders[name](m.data)
+        for status in (msg.status if msg is not None else ()):
+            values = {kv.key: kv.value for kv in status.values}
+            if values.get('goal_status') == 'accepted' and values.get('goal'):
+                found.add(values['goal'])
+    return found or None
 
 
 def _match(reader: BagReader, short: str) -> str | None:
@@ -97,19 +159,30 @@ def collect(reader: BagReader) -> dict[str, Series]:
     clock_samples: list[tuple[int, int]] = []
     if CLOCK in decoders:
         for m in reader.messages([CLOCK]):
-            c = decoders[CLOCK](m.data).clock
-            clock_samples.append((m.log_time, int(c.sec) * 1_000_000_000 + int(c.nanosec)))
+            msg = decoders[CLOCK](m.data)
+            if msg is not None:
+                c = msg.clock
+                clock_samples.append((m.log_time,
+                                      int(c.sec) * 1_000_000_000 + int(c.nanosec)))
     sim = SimClock(clock_samples)
+    accepted = accepted_goals(reader, decoders)
+    outputs: set[str] = set()
     series = {k: Series() for k in ('desired', 'plan', 'actual', 'feedforward', 'applied',
                                     'state', 'predicted')}
     wanted = {name: short for short, name in topics.items() if name and name in decoders}
     for m in reader.messages(list(wanted)):
         short = wanted[m.topic]
         msg = decoders[m.topic](m.data)
+        if msg is None:
+            continue
         t = _stamp(msg) or sim(m.log_time)
-        if short in ('desired_outputs', 'plan'):
-            _add_trajectory(series['desired' if short == 'desired_outputs' else 'plan'], msg, t)
+        if short == 'desired_outputs':
+            if accepted is None or goal_digest(msg) in accepted:
+                _add_trajectory(series['desired'], msg, t)
+        elif short == 'plan':
+            _add_trajectory(series['plan'], msg, t)
         elif short == 'outputs':
+            outputs.update(msg.name)
             _add_joint_state(series['actual'], msg, t, 'position')
         elif short == 'control':
             _add_joint_state(series['feedforward'], msg, t, 'effort')
@@ -119,6 +192,9 @@ def collect(reader: BagReader) -> dict[str, Series]:
             _add_joint_state(series['state'], msg, t, 'position')
         elif short == 'predicted_state':
             _add_joint_state(series['predicted'], msg, t, 'position')
+    if outputs:         # goals naming anything else were refused: not desired outputs
+        series['desired'].data = defaultdict(lambda: ([], []), {
+            k: v for k, v in series['desired'].data.items() if k in outputs})
     return series
 
 

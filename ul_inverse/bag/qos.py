@@ -140,6 +140,15 @@ def _compatible_core(p: QosProfile) -> tuple:
     return (p.reliability, p.durability, p.deadline, p.liveliness, p.liveliness_lease_duration)
 
 
+def accepts(request: QosProfile, offer: QosProfile) -> bool:
+    """Whether a subscription requesting ``request`` matches a publisher offering
+    ``offer``, in reliability and durability (what ``for_subscription`` adapts)."""
+    reliable_ok = request.reliability != 'reliable' or offer.reliability == 'reliable'
+    latched_ok = request.durability != 'transient_local' or \
+        offer.durability == 'transient_local'
+    return reliable_ok and latched_ok
+
+
 def for_subscription(offers: Sequence[QosProfile], *, depth: int = DEEP_HISTORY) -> QosProfile:
     """What to request so that every offer matches (rosbag2 ``adapt_request_to_offers``):
     reliable only if all offer reliable, transient_local only if all offer it."""

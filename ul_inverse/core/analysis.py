@@ -18,6 +18,7 @@ PERSISTENT = 0.5    # |lambda| h below this: a mode the step does not forget
 INTERNAL_SAMPLES = 40   # states along the trajectory where the internal modes are computed
 NEUTRAL = 1e-6      # 1/s: real parts within +-NEUTRAL count as neither decaying nor growing
 MAX_PARTITIONS = 5000   # free_coordinates tries every square block W of Phi_q up to this many
+REST_ACCEL_TOL = 1e-8   # a static equilibrium: |M^-1 Q(q, 0, u)| below this (units/s^2)
 
 
 @dataclass(frozen=True)
@@ -191,6 +192,36 @@ def rank_condition_message(structure: Structure) -> str | None:
             'fails, the outputs and inputs do not span the configuration space, so the '
             'outputs do not determine the motion through an index-3 DAE; choose other outputs '
             '(or inputs)')
+
+
+def rest_equilibrium(problem, y) -> tuple[np.ndarray, np.ndarray] | None:
+    """(q, u) of a static equilibrium with the outputs at y, or None where the model cannot
+    rest there: Q(q, 0, u) = 0 and Phi(q) = y to a small residual (the accelerations below
+    REST_ACCEL_TOL), with every feasibility margin > 0. Generic: the Navion comes out as
+    unable to rest (the only equilibrium the solve finds hovers on its thrust, pitched up
+    90 degrees, beyond its Euler-angle margin), the ship and the mechanical systems can."""
+    from .solver import steady_state
+    y = np.asarray(y, dtype=float)
+    n, m = problem.model.n, problem.model.m
+    try:
+        q, v, u = steady_state(problem, y, np.zeros(m))
+        a = problem.accel(q, np.zeros(n), u)
+    except (np.linalg.LinAlgError, ValueError, FloatingPointError):
+        return None
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(u)) and np.all(np.isfinite(a))):
+        return None
+    if np.max(np.abs(a), initial=0.0) > REST_ACCEL_TOL:
+        return None
+    if np.max(np.abs(problem.Phi(q) - y)) > 1e-8 * (1.0 + np.max(np.abs(y))):
+        return None
+    if problem.sym.margins and not np.all(problem.margins(q, np.zeros(n), u, a) > 0):
+        return None
+    return q, u
+
+
+def can_rest(problem, y) -> bool:
+    """Whether the model has a static equilibrium with its outputs at y (rest_equilibrium)."""
+    return rest_equilibrium(problem, y) is not None
 
 
 def check_rank_condition(problem, y0, yd=None) -> str | None:

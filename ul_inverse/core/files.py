@@ -67,7 +67,13 @@ def read_trajectory(path: str, output_names: Sequence[str]) -> TrajectoryData:
 
 
 def _csv_table(path: str, text: str) -> tuple[dict[str, list[float]], list[int]]:
-    lines = [ln for ln in csv.reader(io.StringIO(text))]
+    # newline=None: a lone CR (old Mac line ends) ends a row as LF does, instead of
+    # failing as a newline inside an unquoted field
+    reader = csv.reader(io.StringIO(text, newline=None))
+    try:
+        lines = list(reader)
+    except csv.Error as exc:      # e.g. an unterminated quote, a field beyond the limit
+        raise InputError(f'{path}: row {reader.line_num}: not valid CSV ({exc})') from None
     numbered = [(i + 1, ln) for i, ln in enumerate(lines)
                 if ln and any(c.strip() for c in ln) and not ln[0].lstrip().startswith('#')]
     if not numbered:

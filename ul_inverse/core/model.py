@@ -84,6 +84,11 @@ class Model:
     depends on others (the ship's output point) and returns the completed dict.
     ``structural``: parameters that select a variant and are not in the parameter vector
     (the elastic arm's ``links``). ``rest_outputs``: outputs of a typical rest position.
+    ``steady_motion``: (outputs, output velocities) of a typical steady straight motion,
+    for vehicles (where the loop's nodes start by default: the ship under way, the aircraft,
+    which cannot rest). ``plant_params``: parameter values the plant simulator uses unless
+    told otherwise, where it differs from the inverse model (the aircraft's
+    ``control_forces``).
     A parameter whose default is a bool is a switch (true/false or 1/0; 1.0/0.0 in the
     parameter vector).
     """
@@ -99,6 +104,8 @@ class Model:
     structural: Mapping[str, Any] = field(default_factory=dict)
     description: str = ''
     rest_outputs: tuple[float, ...] | None = None   # outputs of a typical rest (analyze, nodes)
+    steady_motion: tuple[tuple[float, ...], tuple[float, ...]] | None = None  # (y, y')
+    plant_params: Mapping[str, Any] = field(default_factory=dict)   # the plant's defaults
 
     @property
     def n(self) -> int:

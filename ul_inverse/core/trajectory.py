@@ -11,6 +11,7 @@ because a BDF-k step needs u (which depends on gamma^(4)) to be C^k where it sta
 * ``Join``: a Hermite bridge on [ta, tb] that matches derivatives 0..K of one trajectory at
   ta and of another at tb (degree 2K + 1; K = 8 by default: run-in, goal splices).
 * ``Piecewise``: trajectories one after another in time.
+* ``Hold``, ``Steady``: constant outputs; outputs moving straight at a constant rate.
 Outside its interval a trajectory holds its end value (derivatives 0).
 """
 from __future__ import annotations
@@ -264,3 +265,25 @@ class Hold:
     def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
         t = np.atleast_1d(np.asarray(t, dtype=float))
         return np.tile(self.y if order == 0 else np.zeros_like(self.y), (len(t), 1))
+
+
+class Steady:
+    """Outputs moving straight at the constant rate ``velocity``: y(t) = y0 + velocity
+    (t - t0), for every t (before t0 too): the steady motion of a vehicle (a Hold when the
+    velocity is 0)."""
+
+    def __init__(self, y0: Sequence[float], velocity: Sequence[float], t0: float = 0.0):
+        self.y = np.asarray(y0, dtype=float)
+        self.velocity = np.asarray(velocity, dtype=float)
+        if self.velocity.shape != self.y.shape:
+            raise ValueError(f'velocity has shape {self.velocity.shape}, the outputs '
+                             f'{self.y.shape}')
+        self.t0, self.t_end, self.m = float(t0), math.inf, len(self.y)
+
+    def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        if order == 0:
+            return self.y + (t - self.t0)[:, None] * self.velocity
+        if order == 1:
+            return np.tile(self.velocity, (len(t), 1))
+        return np.zeros((len(t), self.m))

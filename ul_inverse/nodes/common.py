@@ -33,17 +33,36 @@ DEFAULT_DISCOVERY_RANGE = 'LOCALHOST'
 # how long one spin_once may block: bounds the reaction time to a signal [s]
 SPIN_PERIOD_S = 0.1
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+# Fast DDS's XML profiles: the file ul_inverse sets, and the variables a user may have set
+DISCOVERY_PROFILE = 'fastdds_discovery.xml'
+PROFILES_VARIABLES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
 
 
 def prepare_environment(environ: MutableMapping[str, str] | None = None) -> None:
-    """Default ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` unless the user set it.
+    """Defaults for the middleware, each unless the user set it:
 
-    A user who set the older ``ROS_LOCALHOST_ONLY`` keeps that choice too. Must run before
-    ``rclpy.init`` (the middleware reads the variables when it starts).
+    - ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` (a user who set the older
+      ``ROS_LOCALHOST_ONLY`` keeps that choice too);
+    - ``FASTRTPS_DEFAULT_PROFILES_FILE=<config>/fastdds_discovery.xml`` (quicker
+      announcements: with Fast DDS's defaults a publisher that joins a running topic was
+      matched only after seconds), unless a profiles file is set already.
+
+    Must run before ``rclpy.init`` (the middleware reads the variables when it starts).
     """
     env = os.environ if environ is None else environ
     if 'ROS_AUTOMATIC_DISCOVERY_RANGE' not in env and 'ROS_LOCALHOST_ONLY' not in env:
         env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = DEFAULT_DISCOVERY_RANGE
+    if not any(env.get(k) for k in PROFILES_VARIABLES):
+        profile = discovery_profile()
+        if profile is not None:
+            env[PROFILES_VARIABLES[0]] = str(profile)
+
+
+def discovery_profile():
+    """config/fastdds_discovery.xml (source tree or share/ul_inverse/config), or None."""
+    from ..paths import config_dir
+    path = config_dir() / DISCOVERY_PROFILE
+    return path if path.is_file() else None
 
 
 def split_ros_args(argv: Sequence[str]) -> tuple[list[str], list[str]]:

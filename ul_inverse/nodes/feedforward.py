@@ -30,14 +30,21 @@ USAGE_PARAMS = """parameters (--ros-args -p name:=value):
   replan_period     between windows [s] (0.1)        publish_rate  control rate [Hz] (200)
   method            euler, bdf2, bdf3, bdf4 (bdf4)   plan_step     spacing of plan points [s]
   start_outputs     outputs held at start (default: the model's nominal rest)
+  start_velocity    rates of the outputs at start: holds that steady straight motion
+                    (default: the model's steady motion, ship and aircraft; else rest)
   splice_lead       a goal for now is spliced this much later [s] (0.01)
   transition_time   shortest transition to a goal that starts elsewhere [s] (1.0)
   check_horizon     longest stretch solved to check a goal [s] (60)
   full_resolve      re-solve the whole window at every replan (false; same result)
+  min_goal_interval shortest time between two goal solves [s] (0.1): a goal that a newer
+                    one replaces before then is dropped (a flood costs one solve per 0.1 s)
   use_sim_time      follow /clock and answer every tick (the plant's lockstep)"""
 
 
 SEEN = 32          # goals remembered to take a goal arriving on both readers once
+GOAL_POLL_S = 0.02 # s (wall): how often a goal held back by min_goal_interval is looked at
+REFUSAL_STATUS_S = 0.05  # s (wall): refusals closer than this share one status message
+REFUSAL_LOG_S = 1.0      # s (wall): refusals closer than this to a logged one: counted only
 
 
 GIL_SWITCH_S = 0.0005    # s: how soon the control timer gets the interpreter back
@@ -67,7 +74,9 @@ def build_node(system: str | None):
     from ..core.analysis import pointwise, realization
     from ..core.solver import DEFAULT_METHOD, METHODS, Problem
     from . import messages as msgs
-    from .online import GoalError, Planner, PlannerConfig
+    from .goalqueue import GoalQueue, MIN_INTERVAL, QueueFull, Waiting
+    from .latency import MessageLatency
+    from .online import GoalError, Planner, PlannerConfig, check_goal
     from .params import declare, declare_model, float_list, model_values
 
     class FeedforwardNode(Node):
@@ -85,8 +94,11 @@ def build_node(system: str | None):
             self._make_planner(p)
             self._make_io(p)
             self.publish_plan(self._now())
+            motion = (f' moving at {np.round(self.planner.start_velocity, 6).tolist()}/s'
+                      if self.planner.under_way else '')
             self.get_logger().info(
-                f'{model.name}: holding {np.round(self.planner.start_outputs, 6).tolist()}, '
+                f'{model.name}: holding {np.round(self.planner.start_outputs, 6).tolist()}'
+                f'{motion}, '
                 f'{self.planner.options.method} dt={self.planner.dt:g} s, horizon '
                 f'{self.planner.config.horizon:g} s, realization {self.realization}, '
                 f'{"simulated time (answers every /clock tick)" if self.sim else "wall clock"}')
@@ -104,7 +116,8 @@ def build_node(system: str | None):
             self.replan_period = p['replan_period']
             self.stride = max(1, int(round(p['plan_step'] / p['dt'])))
             self.planner = Planner(self.problem, config, t_now=self._now(),
-                                   start_outputs=p['start_outputs'] or None)
+                                   start_outputs=p['start_outputs'] or None,
+                                   start_velocity=p['start_velocity'] or None)
             z0 = self.planner.row(self.planner.k_root)
             L = self.problem.sym.layout
             _, p_rank = pointwise(self.problem, z0[L.q], z0[L.v], z0[L.u])
@@ -115,6 +128,10 @@ def build_node(system: str | None):
                               'goal_latency_ms': 0.0}
             self.level, self.message = 'ok', 'holding the start outputs'
             self.published = 0
+            self.clock_latency = MessageLatency()   # /clock from the plant (sim time)
+            self.goals = GoalQueue(min_interval=p['min_goal_interval'])   # goalqueue.py
+            self.status_dirty, self.refusal_status_at = False, -math.inf
+            self.refusal_logged = (-math.inf, 0)    # (when, refusals not logged since)
 
         def _make_io(self, p: dict) -> None:
             latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -153,6 +170,8 @@ def build_node(system: str | None):
                 self.create_timer(1.0 / p['publish_rate'], self.on_timer)
             self.create_timer(1.0 / p['status_rate'], self.on_status_timer,
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self.create_timer(GOAL_POLL_S, self.on_goal_timer,
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
 
         def _declare_settings(self) -> dict:
             d = {}
@@ -174,6 +193,10 @@ def build_node(system: str | None):
             d['start_outputs'] = float_list(declare(
                 self, 'start_outputs', [], 'outputs held at start (default: the nominal rest)',
                 array_of=float, read_only=True))
+            d['start_velocity'] = float_list(declare(
+                self, 'start_velocity', [], 'rates of the outputs at start: the plan holds '
+                'that steady straight motion (default: the model\'s steady motion, else '
+                'rest)', array_of=float, read_only=True))
             d['splice_lead'] = declare(self, 'splice_lead', 0.01, 'a goal for now is spliced '
                                        'this much later [s]', low=0.0, high=10.0)
             d['transition_time'] = declare(self, 'transition_time', 1.0, 'shortest transition '
@@ -188,13 +211,18 @@ def build_node(system: str | None):
             d['time_origin'] = declare(self, 'time_origin', -1.0, 'ROS time of planner time 0 '
                                        '[s]; < 0: 0 under use_sim_time, else the start second',
                                        low=-1.0, high=1e10, read_only=True)
+            d['min_goal_interval'] = declare(self, 'min_goal_interval', MIN_INTERVAL,
+                                             'shortest time between two goal solves [s, '
+                                             'wall]; a waiting goal that a newer one '
+                                             'replaces is dropped', low=0.0, high=10.0)
             return d
 
         # --- time ---------------------------------------------------------------------
         def _now(self) -> float:
             return self.axis.seconds(self.get_clock().now().nanoseconds)
 
-        def on_clock(self, msg) -> None:
+        def on_clock(self, msg, info) -> None:
+            self.clock_latency.add_info(info)
             t = self.axis.seconds(msgs.stamp_ns(msg.clock))
             if self.last_tick is not None and t <= self.last_tick:
                 if t == self.last_tick:     # the clock repeated (our answer may be lost)
@@ -216,14 +244,13 @@ def build_node(system: str | None):
             """The planner's thread (wall clock): replans and goals, one at a time."""
             while rclpy_ok():
                 try:
-                    job = self.jobs.get(timeout=0.2)
+                    job = self.jobs.get(timeout=self.goals.wait_time(time.monotonic(), 0.2))
                 except queue.Empty:
-                    continue
+                    job = ('due',)
                 try:
                     if job[0] == 'replan':
                         self.replan(job[1])
-                    else:
-                        self._on_goal(job[1], job[2])
+                    self._solve_due()       # the newest of the goals taken so far
                 except Exception as exc:        # keep planning; say what happened
                     self.level, self.message = 'error', f'{type(exc).__name__}: {exc}'
                     self.get_logger().error(self.message)
@@ -237,12 +264,15 @@ def build_node(system: str | None):
 
         # --- callbacks: messages -> arrays -> core -> messages --------------------------
         def on_goal(self, msg, info) -> None:
+            self._take_goal(msg, info)      # cheap, here; the solve: below or the thread
             if self.sim:
-                self._on_goal(msg, info)
-            else:
-                self.jobs.put(('goal', msg, info))
+                self._solve_due()
+            elif self.jobs.empty():
+                self.jobs.put(('due',))     # wake the planner thread
 
-        def _on_goal(self, msg, info) -> None:
+        def _take_goal(self, msg, info) -> None:
+            """A goal as it arrives: refused at once if unusable, else queued to be solved
+            (nodes/goalqueue.py: cheap, so that a flood of goals never backs up)."""
             received = time.perf_counter()
             digest = msgs.goal_digest(msg)
             key = (digest, int(info.get('source_timestamp', 0)) if isinstance(info, dict)
@@ -250,19 +280,63 @@ def build_node(system: str | None):
             if key in self.seen:
                 return                  # the same sample through the other reader
             self.seen = (self.seen + [key])[-SEEN:]
+            if isinstance(info, dict) and info.get('source_timestamp') and \
+                    info.get('received_timestamp'):   # sender -> middleware, wall clocks
+                self.goal_info['goal_transport_ms'] = \
+                    (info['received_timestamp'] - info['source_timestamp']) / 1e6
+            try:
+                goal = check_goal(msgs.goal_from_msg(msg, self.axis), self.model.output_names,
+                                  moving_end=self.planner.under_way)
+                gone = self.goals.push(Waiting(goal, (digest, received)))
+            except (GoalError, QueueFull) as exc:
+                self.goals.reject()         # (the planner's own counts: its thread)
+                self.planner.last_error = f'goal refused: {exc}'
+                self._refused(digest, exc, now=time.monotonic())
+                return
+            for w in gone:
+                self.get_logger().debug(f'goal {w.tag[0]} superseded by {digest}')
+
+        def on_goal_timer(self) -> None:
+            if self.sim:        # (wall clock: the planner thread comes back by itself)
+                self._solve_due()
+            if self.status_dirty:
+                self.publish_status()
+
+        def _solve_due(self) -> None:
+            """Solve the oldest waiting goal once min_goal_interval has passed."""
+            item = self.goals.pop(time.monotonic())
+            if item is not None:
+                try:
+                    self._solve_goal(item)
+                finally:
+                    self.goals.finished(time.monotonic())
+
+        def _refused(self, digest: str, exc: Exception, now: float | None = None) -> None:
+            """Status and log; with ``now`` (a refusal on arrival), refusals in a burst
+            share one status message (sent at once, or by on_goal_timer) and one log line
+            a second (logging costs ~1 ms in rclpy)."""
+            self.goal_info.update(goal=digest, goal_status='refused', goal_note=str(exc))
+            if now is None or now - self.refusal_logged[0] >= REFUSAL_LOG_S:
+                more = self.refusal_logged[1]
+                self.get_logger().error(f'goal {digest} refused: {exc}' + (
+                    f' ({more} more refused since the last such line)' if more else ''))
+                self.refusal_logged = (now if now is not None else -math.inf, 0)
+            else:
+                self.refusal_logged = (self.refusal_logged[0], self.refusal_logged[1] + 1)
+            self.level, self.message = 'warn', f'goal refused: {exc}'
+            if now is not None and now - self.refusal_status_at < REFUSAL_STATUS_S:
+                self.status_dirty = True
+                return
+            self.refusal_status_at = now if now is not None else -math.inf
+            self.publish_status()
+
+        def _solve_goal(self, item) -> None:
+            digest, received = item.tag
             t = self.last_tick if (self.sim and self.last_tick is not None) else self._now()
             try:
-                try:
-                    goal = msgs.goal_from_msg(msg, self.axis)
-                except GoalError as exc:
-                    self.planner.refused(exc)
-                    raise
-                report = self.planner.submit(goal, t)
+                report = self.planner.submit(item.goal, t)
             except GoalError as exc:
-                self.goal_info.update(goal=digest, goal_status='refused', goal_note=str(exc))
-                self.get_logger().error(f'goal {digest} refused: {exc}')
-                self.level, self.message = 'warn', f'goal refused: {exc}'
-                self.publish_status()
+                self._refused(digest, exc)
                 return
             self.publish_plan(t)
             latency = 1e3 * (time.perf_counter() - received)
@@ -316,6 +390,7 @@ def build_node(system: str | None):
             self.publish_status()
 
         def publish_status(self) -> None:
+            self.status_dirty = False
             s = self.planner.summary()
             t = self.last_tick if self.sim else self._now()
             t = t if t is not None else 0.0
@@ -323,7 +398,12 @@ def build_node(system: str | None):
                       'dt': self.planner.dt, 'horizon': self.planner.config.horizon,
                       'realization': self.realization, 't': t,
                       'plan_end': self.planner.t_last, 'plan_lead_s': self.planner.t_last - t,
-                      'published': self.published, **s, **self.goal_info}
+                      'published': self.published, **s, **self.goal_info,
+                      **self.goals.counts()}
+            values['goals_refused'] = s['goals_refused'] + \
+                values['goals_refused_on_arrival']
+            if self.sim:        # how late the plant's ticks arrive (nodes/latency.py)
+                values.update(self.clock_latency.summary('clock'))
             w = self.planner.last_window
             if w is not None:
                 values['last_window_steps'] = w.steps

@@ -84,8 +84,10 @@ def build_goal(args: argparse.Namespace):
         t = data.t - data.t[0] + args.offset
         y, yd, ydd = data.y, data.yd, data.ydd
     if not args.no_check:
+        # a vehicle's goal may end in motion (the feedforward continues it; whether it may
+        # end at rest is for the feedforward to say: the aircraft cannot rest)
         check_goal(Goal(names=names, time_from_start=t, positions=y, velocities=yd,
-                        accelerations=ydd), names)
+                        accelerations=ydd), names, moving_end=model.steady_motion is not None)
     return names, t, y, yd, ydd
 
 

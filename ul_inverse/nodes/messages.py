@@ -83,7 +83,7 @@ def goal_from_msg(msg: JointTrajectory, axis: TimeAxis) -> Goal:
             raise GoalError(f'point {i}: {len(getattr(pts[i], what))} {what} for {m} joint '
                             'names (give one per name, or none at all)')
         cols[what] = np.array([list(getattr(p, what)) for p in pts], dtype=float)
-    if pts and cols['positions'] is None:
+    if pts and m and cols['positions'] is None:      # (no names: check_goal says so)
         raise GoalError('the points have no positions')
     start_ns = stamp_ns(msg.header.stamp)
     start = None if start_ns == 0 else axis.seconds(start_ns)

@@ -25,6 +25,18 @@ w] from a little before the current root to the end of the window.
   follow ('infeasible' or 'failed' status) is refused with ``GoalError`` and the plan
   stays as it was.
 
+Vehicles (a planner that starts in steady motion: ``start_velocity`` not 0, the default of
+models with a ``steady_motion`` such as the ship and the aircraft) hold steady straight
+motion instead of rest: gamma(t) = y0 + y0' (t - t0), the bank angle held. A goal may then
+end in motion (it is continued at its final velocity, accelerations 0 there) or at rest (only
+where the model can rest: ``analysis.can_rest``; the aircraft cannot), and a goal of
+positions only is the quintic spline through them as ``solve`` reads a file (free ends, not
+at rest). A vehicle cannot wait for a goal: one whose first point is "now" but not exactly
+where the plan is is first blended into as it runs (a Join to where the goal is
+``transition_time`` later), and a transition is timed from when the steady motion passes the
+first point. A window that fails goes on straight at the current velocity instead of
+stopping.
+
 Times here are seconds on the planner's time axis (the node subtracts a fixed origin from
 ROS time so that k dt stays exact in floating point).
 """
@@ -37,10 +49,11 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from ..core.analysis import can_rest
 from ..core.kernel import PREDICTOR_DEPTH, STATUS_MARGIN, STATUS_OK
 from ..core.solver import (DEFAULT_METHOD, METHODS, InverseStepper, Options, Problem, State,
                            consistent_start)
-from ..core.trajectory import Hold, Join, Sampled, derivatives_at
+from ..core.trajectory import Hold, Join, Sampled, Steady, derivatives_at
 
 try:                                    # derivatives matched by the joins (core constant)
     from ..core.trajectory import JOIN_ORDER
@@ -51,12 +64,15 @@ GRID_TOL = 1e-6             # fraction of dt: a time this close to a grid time i
 SPLICE_LEAD = 0.01          # s, default: a goal with stamp 0 is spliced this long after now
 MIN_JOIN = 0.02             # s, a first point closer than this to t_s counts as "now"
 MATCH_TOL = 1e-6            # a first point this close (derivatives 0..2) continues the plan
+MOVING_TOL = 1e-9           # output rates above this (relative): in motion
 TRANSITION_TIME = 1.0       # s, shortest transition put before a goal that starts elsewhere
 TRANSITION_ACCEL = 0.5      # output units/s^2: longer transitions for larger distances
 TRANSITION_TRIES = 4        # doublings of the transition time before the goal is refused
 SETTLE = 0.5                # s, solved past a goal's last point when it is checked
 CHECK_HORIZON = 60.0        # s, the longest stretch solved to check one goal
 STOP_TIME = 1.0             # s, first try of the stop inserted when a window fails
+MAX_GOAL_VALUE = 1e7        # output units (and /s, /s^2): beyond this a goal value is refused
+MAX_GOAL_TIME = 1e7         # s (~4 months): a longer time_from_start is refused
 
 
 class GoalError(ValueError):
@@ -80,8 +96,9 @@ class Goal:
     start: float | None = None
 
 
-def check_goal(goal: Goal, output_names: Sequence[str]) -> Goal:
-    """The goal with its columns in the model's output order; GoalError if unusable."""
+def check_goal(goal: Goal, output_names: Sequence[str], *, moving_end: bool = False) -> Goal:
+    """The goal with its columns in the model's output order; GoalError if unusable.
+    ``moving_end``: the last point may be in motion (a vehicle; accelerations 0 there)."""
     outputs = tuple(output_names)
     names = tuple(goal.names)
     if not names:
@@ -110,6 +127,11 @@ def check_goal(goal: Goal, output_names: Sequence[str]) -> Goal:
         if bad.size:
             i, j = bad[0]
             raise GoalError(f'point {i}: {what} of {names[j]!r} is {arr[i, j]} (not finite)')
+        big = np.argwhere(np.abs(arr) > MAX_GOAL_VALUE)
+        if big.size:
+            i, j = big[0]
+            raise GoalError(f'point {i}: {what} of {names[j]!r} is {arr[i, j]:g}, beyond '
+                            f'+-{MAX_GOAL_VALUE:g} (far out of any working range)')
         cols[what] = arr[:, order]
     if cols['positions'] is None:
         raise GoalError('the points have no positions')
@@ -119,13 +141,18 @@ def check_goal(goal: Goal, output_names: Sequence[str]) -> Goal:
         raise GoalError('time_from_start is not finite')
     if t[0] < 0:
         raise GoalError(f'time_from_start must not be negative (point 0: {t[0]:g} s)')
+    if t[-1] > MAX_GOAL_TIME:
+        raise GoalError(f'time_from_start {t[-1]:g} s is beyond {MAX_GOAL_TIME:g} s')
     steps = np.diff(t)
     if np.any(steps <= 0):
         i = int(np.flatnonzero(steps <= 0)[0]) + 1
         raise GoalError(f'time_from_start must be strictly increasing (point {i}: '
                         f'{t[i]:g} s after {t[i - 1]:g} s)')
-    for what in ('velocities', 'accelerations'):
+    for what in ('accelerations',) if moving_end else ('velocities', 'accelerations'):
         if cols[what] is not None and np.any(cols[what][-1] != 0):
+            if moving_end:
+                raise GoalError('the last point must be in steady motion (accelerations 0): '
+                                'the plan continues it at its final velocity')
             raise GoalError(f'the last point must be at rest ({what} 0): the plan holds it')
     if goal.start is not None and not math.isfinite(goal.start):
         raise GoalError('header.stamp is not a finite time')
@@ -134,18 +161,21 @@ def check_goal(goal: Goal, output_names: Sequence[str]) -> Goal:
                 start=goal.start)
 
 
-def goal_shape(goal: Goal) -> Any:
+def goal_shape(goal: Goal, free_ends: bool = False) -> Any:
     """The goal's points as a trajectory on time_from_start (before any shift).
 
     One point: held there. Positions, velocities and accelerations: the quintic Hermite
     through them (C2). Positions and velocities: the same with accelerations from the
     velocities. Positions only: the quintic spline through them at rest at both ends
-    (C4 inside: the same smoothness as a trajectory file without derivative columns)."""
+    (C4 inside: the same smoothness as a trajectory file without derivative columns);
+    ``free_ends`` (a vehicle): the quintic spline as ``solve`` reads a file, its ends free."""
     t, y = goal.time_from_start, goal.positions
     if len(t) == 1:
         return Hold(y[0], t0=t[0])
     if goal.velocities is not None:
         return Sampled(t, y, goal.velocities, goal.accelerations)
+    if free_ends:
+        return Sampled(t, y)
     return RestSpline(t, y)
 
 
@@ -243,6 +273,36 @@ class _OnGrid:
 
 # --- the planner ----------------------------------------------------------------------------
 
+def moving(velocity: np.ndarray, scale: np.ndarray | None = None) -> bool:
+    """Output rates that are not zero (relative to 1 + |outputs|)."""
+    ref = 1.0 + (np.max(np.abs(scale)) if scale is not None else 0.0)
+    return bool(np.any(np.abs(np.asarray(velocity, float)) > MOVING_TOL * ref))
+
+
+def start_motion(model, start_outputs, start_velocity, default_outputs
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """(y0, y0') where a planner or a plant starts: the arguments where given, else the
+    model's ``steady_motion`` (a vehicle under way), else its nominal rest."""
+    steady = model.steady_motion
+    if start_outputs is not None and len(start_outputs):
+        y0 = np.asarray(start_outputs, dtype=float).ravel()
+    elif steady is not None:
+        y0 = np.asarray(steady[0], dtype=float)
+    else:
+        y0 = np.asarray(default_outputs(), dtype=float)
+    if start_velocity is not None and len(start_velocity):
+        v0 = np.asarray(start_velocity, dtype=float).ravel()
+    elif steady is not None:
+        v0 = np.asarray(steady[1], dtype=float)
+    else:
+        v0 = np.zeros(model.m)
+    for name, arr in (('start_outputs', y0), ('start_velocity', v0)):
+        if arr.shape != (model.m,) or not np.all(np.isfinite(arr)):
+            raise ValueError(f'{name} must be {model.m} finite numbers '
+                             f'({", ".join(model.output_names)}), got {list(arr)}')
+    return y0, v0
+
+
 @dataclass(frozen=True, kw_only=True)
 class PlannerConfig:
     """Settings of the planner (seconds; see the module constants for the defaults)."""
@@ -319,7 +379,8 @@ class Planner:
     """Receding-window inverse dynamics for one problem (see the module docstring)."""
 
     def __init__(self, problem: Problem, config: PlannerConfig, *, t_now: float,
-                 start_outputs: Sequence[float] | None = None):
+                 start_outputs: Sequence[float] | None = None,
+                 start_velocity: Sequence[float] | None = None):
         self.problem, self.config = problem, config
         self.model = problem.model
         self.layout = problem.sym.layout
@@ -332,22 +393,43 @@ class Planner:
         self.last_window: WindowReport | None = None
         self.last_goal: GoalReport | None = None
         self.last_error: str = ''
-        y0 = (self.default_outputs() if start_outputs is None
-              else np.asarray(start_outputs, dtype=float).ravel())
-        if y0.shape != (self.model.m,) or not np.all(np.isfinite(y0)):
-            raise ValueError(f'start_outputs must be {self.model.m} finite numbers '
-                             f'({", ".join(self.model.output_names)}), got {list(y0)}')
-        self.start_outputs = y0
+        y0, v0 = start_motion(self.model, start_outputs, start_velocity, self.default_outputs)
+        self.start_outputs, self.start_velocity = y0, v0
+        self.under_way = moving(v0)
+        self.can_rest = can_rest(problem, y0)
+        if not self.under_way and not self.can_rest:
+            raise ValueError(f'{self.model.name} cannot rest at the outputs {y0.tolist()} (no '
+                             'static equilibrium within its margins): give a start_velocity '
+                             '(it holds the steady motion at that velocity)')
         k0 = self.grid_floor(t_now)
-        self.plan = Plan((-math.inf,), (Hold(y0),))
-        start = consistent_start(problem, Hold(y0, t0=k0 * self.dt), self.options)
-        # padded rest history: the window kernel state is then the same for every root
-        self._k0 = k0 - self.need + 1
-        self._rows = np.tile(start.z0, (self.need, 1))
+        if not self.under_way:
+            self.plan = Plan((-math.inf,), (Hold(y0),))
+            start = consistent_start(problem, Hold(y0, t0=k0 * self.dt), self.options)
+            # padded rest history: the window kernel state is then the same for every root
+            self._k0 = k0 - self.need + 1
+            self._rows = np.tile(start.z0, (self.need, 1))
+        else:
+            # steady motion through y0 at t_k0; its history: the discrete solution itself
+            self.plan = Plan((-math.inf,), (Steady(y0, v0, t0=k0 * self.dt),))
+            self._k0 = k0 - self.need + 1
+            try:
+                start = consistent_start(problem, _OnGrid(self.plan, self.dt), self.options,
+                                         t0=self._k0 * self.dt)
+            except Exception as exc:
+                raise ValueError(f'no consistent steady motion through {y0.tolist()} at '
+                                 f'{v0.tolist()}/s: {exc}') from None
+            stepper = InverseStepper(problem, self.options, start.state)
+            _, z, out = stepper.advance(_OnGrid(self.plan, self.dt), self.need - 1)
+            if out.status != STATUS_OK:
+                raise ValueError(f'cannot hold the steady motion through {y0.tolist()} at '
+                                 f'{v0.tolist()}/s: {stepper.message}')
+            self._rows = np.vstack([start.z0, z[:self.need - 1]])
         self.k_root = k0
         report = self._extend(k0, k0 + self.n_window)
         if not report.ok:
-            raise ValueError(f'cannot hold the start outputs {list(y0)}: {report.message}')
+            what = f'the steady motion at {v0.tolist()}/s through' if self.under_way else \
+                'the start outputs'
+            raise ValueError(f'cannot hold {what} {list(y0)}: {report.message}')
 
     # --- grid ------------------------------------------------------------------------------
     def default_outputs(self) -> np.ndarray:
@@ -474,22 +556,30 @@ class Planner:
         return report
 
     def _stop(self, k_root: int) -> None:
-        """After a failed window: bring the outputs to rest, if that can be solved."""
+        """After a failed window: bring the outputs to rest, if that can be solved (a
+        vehicle: to steady straight motion at the current velocity)."""
         k_s = min(k_root, self.k_last)
         t_s = k_s * self.dt
         d = derivatives_at(self.plan, t_s, JOIN_ORDER)
         T = STOP_TIME
         for _ in range(TRANSITION_TRIES):
             target = np.zeros_like(d)
-            target[0] = d[0] + d[1] * T / 2
+            if self.under_way:
+                target[0], target[1] = d[0] + d[1] * T, d[1]
+                after = Steady(target[0], d[1], t0=t_s + T)
+            else:
+                target[0] = d[0] + d[1] * T / 2
+                after = Hold(target[0])
             plan = self.plan.spliced(t_s, [t_s, t_s + T], [Join(t_s, d, t_s + T, target),
-                                                          Hold(target[0])])
+                                                          after])
             report, rows = self._solve(plan, k_s, k_s + max(self.n_window,
                                                           self.grid_ceil(T + SETTLE)))
             if report.ok:
                 self.plan = plan
                 self._commit(k_s, rows, keep_from=self.k_root)
-                self.last_error += f'; stopping at {np.round(target[0], 6).tolist()}'
+                self.last_error += (f'; going on straight at {np.round(d[1], 6).tolist()}/s'
+                                    if self.under_way else
+                                    f'; stopping at {np.round(target[0], 6).tolist()}')
                 return
             T *= 2
         self.last_error += '; no stop could be solved either: holding the last valid row'
@@ -513,7 +603,7 @@ class Planner:
 
     def _submit(self, goal: Goal, t_now: float) -> GoalReport:
         cfg = self.config
-        g = check_goal(goal, self.model.output_names)
+        g = check_goal(goal, self.model.output_names, moving_end=self.under_way)
         earliest = t_now + cfg.splice_lead
         start = t_now if g.start is None else g.start
         k_s = max(self.grid_ceil(max(start, earliest)), self.k_root)
@@ -521,7 +611,7 @@ class Planner:
         notes = []
         if g.start is not None and g.start < earliest:
             notes.append(f'stamp {g.start - t_now:+.3g} s from now: spliced at now')
-        shape = goal_shape(g)                   # on time_from_start
+        shape = goal_shape(g, free_ends=self.under_way)    # on time_from_start
         t_first = start + g.time_from_start[0]
         d_plan = derivatives_at(self.plan, t_s, JOIN_ORDER)
         if t_first >= t_s + MIN_JOIN:
@@ -531,6 +621,19 @@ class Planner:
         if self._matches(d_plan[:3], d_first):
             return self._try(g, t_s, k_s, shape, d_plan, shift=t_s - shape.t0,
                              transition=0.0, notes=notes + ['continues the plan'])
+        if self.under_way and len(g.time_from_start) > 1:
+            # a vehicle cannot wait for a goal: first try to blend into the goal as it runs,
+            # over transition_time from the splice (the goal not delayed); it solves where
+            # the goal starts about where the plan is (within a spline's ringing, say)
+            t_b = self.grid_ceil(t_s + cfg.transition_time) * self.dt
+            if t_b < start + g.time_from_start[-1]:
+                try:
+                    return self._try(g, t_s, k_s, shape, d_plan, shift=start,
+                                     transition=None, blend_to=t_b, notes=notes + [
+                                         f'blended into it over {t_b - t_s:.3g} s (its first '
+                                         'point is not exactly where the plan is)'])
+                except GoalError:
+                    pass
         T = self._transition_guess(d_plan, g.positions[0])
         last: GoalError | None = None
         for _ in range(TRANSITION_TRIES):
@@ -547,14 +650,26 @@ class Planner:
         return bool(np.all(np.abs(d_plan - d_first) <= tol * (1.0 + np.abs(d_first))))
 
     def _transition_guess(self, d_plan: np.ndarray, y_first: np.ndarray) -> float:
+        accel = self.config.transition_accel
+        if self.under_way:
+            # when the steady motion passes the first point, and time to make up the
+            # distance across the motion (a point behind the vehicle: the shortest
+            # transition, which the solver will likely refuse: it cannot wait there)
+            gap, v = y_first - d_plan[0], d_plan[1]
+            T_pass = float(gap @ v) / float(v @ v)
+            across = float(np.max(np.abs(gap - v * T_pass)))
+            T = max(self.config.transition_time, T_pass, math.sqrt(6.0 * across / accel))
+            return self.dt * math.ceil(T / self.dt)
         dist = float(np.max(np.abs(y_first - d_plan[0]) + np.abs(d_plan[1])))
         # a rest-to-rest join of length T over a distance D peaks near 3 D / T^2 .. 6 D / T^2
-        T = math.sqrt(6.0 * dist / self.config.transition_accel)
+        T = math.sqrt(6.0 * dist / accel)
         return max(self.config.transition_time, self.dt * math.ceil(T / self.dt))
 
     def _try(self, g: Goal, t_s: float, k_s: int, shape: Any, d_plan: np.ndarray, *,
-             shift: float, transition: float | None, notes: list[str]) -> GoalReport:
-        """Build the spliced plan, solve it through the goal, accept it or raise."""
+             shift: float, transition: float | None, notes: list[str],
+             blend_to: float | None = None) -> GoalReport:
+        """Build the spliced plan, solve it through the goal, accept it or raise.
+        ``blend_to``: join the goal where it is at that time (not at its first point)."""
         cfg = self.config
         single = len(g.time_from_start) == 1
         goal_traj = Shifted(shape, shift)
@@ -562,6 +677,10 @@ class Planner:
         t_end = t_first if single else goal_traj.t_end
         if transition == 0.0:               # continues the plan: no bridge
             starts, pieces = [t_s], [goal_traj]
+        elif blend_to is not None:
+            starts = [t_s, blend_to]
+            pieces = [Join(t_s, d_plan, blend_to, derivatives_at(goal_traj, blend_to,
+                                                                 JOIN_ORDER)), goal_traj]
         else:
             d_goal = np.zeros_like(d_plan)
             if single:
@@ -570,6 +689,14 @@ class Planner:
                 d_goal[:] = derivatives_at(shape, shape.t0, JOIN_ORDER)
             starts = [t_s, t_first]
             pieces = [Join(t_s, d_plan, t_first, d_goal), goal_traj]
+        # the end's rates from the shape itself (the shifted time may round past its end)
+        d_end = derivatives_at(shape, shape.t0 if single else shape.t_end, 1)
+        if moving(d_end[1], d_end[0]):           # ends in motion: continued straight
+            starts, pieces = starts + [t_end], pieces + [Steady(d_end[0], d_end[1], t0=t_end)]
+            notes.append(f'continues at {np.round(d_end[1], 6).tolist()}/s after its end')
+        elif not self.can_rest:
+            raise GoalError(f'it ends at rest, but {self.model.name} cannot rest (no static '
+                            'equilibrium within its margins): end it in steady motion')
         plan = self.plan.spliced(t_s, starts, pieces)
         k_start = min(k_s, self.k_last)
         k_goal_end = self.grid_ceil(t_end + cfg.settle)

@@ -53,9 +53,12 @@ def declare(node, name: str, default: Any, description: str, *,
     return node.declare_parameter(name, default, desc).value
 
 
-def declare_model(node, default_system: str = 'two_mass') -> tuple[Model, dict[str, Any]]:
+def declare_model(node, default_system: str = 'two_mass', *, plant: bool = False
+                  ) -> tuple[Model, dict[str, Any]]:
     """Declare ``system`` (and ``links`` for elastic_arm) and the model's parameters; return
-    the model and the parameter overrides given (to be checked by the model)."""
+    the model and the parameter overrides given (to be checked by the model). ``plant``:
+    the defaults are those of the plant simulator (``Model.plant_params``: the aircraft's
+    full model, control_forces true)."""
     system = declare(node, 'system', default_system,
                      'the machine: one of ' + ', '.join(SYSTEMS) + ', or a model file',
                      read_only=True)
@@ -70,6 +73,8 @@ def declare_model(node, default_system: str = 'two_mass') -> tuple[Model, dict[s
             name=p.name, description=f'{model.name} parameter {p.name} [{p.unit}]: {p.doc}',
             dynamic_typing=True)
         default = list(p.default) if isinstance(p.default, tuple) else p.default
+        if plant and p.name in model.plant_params:
+            default = model.plant_params[p.name]
         value = node.declare_parameter(p.name, default, desc).value
         if value is not None:
             overrides[p.name] = list(value) if isinstance(value, (list, tuple)) or \

@@ -6,7 +6,8 @@ set (so a model mismatch can be set: ``-p m:=110.0``), under u = u_ff + feedback
 feedforward's ``control_plan``/``plan`` interpolated at the plant's time (falling back to
 the latest ``control``/``predicted_state``). Publishes ``joint_states``, ``outputs``,
 ``applied_control`` every ``step_period``, ``visualization`` (the machine, drawn by
-:mod:`ul_inverse.nodes.markers`) and ``/clock`` with ``sim_time``.
+:mod:`ul_inverse.nodes.markers`), ``/clock`` with ``sim_time``, and ``plant/status``
+(controls received, how late they came, steps without a plan: :mod:`.latency`).
 
 Simulated time (``sim_time:=true``): the plant owns the clock. It publishes /clock(t),
 waits until the feedforward has answered for t (a ``control`` stamped after the previous
@@ -31,13 +32,16 @@ USAGE_PARAMS = """parameters (--ros-args -p name:=value):
   lockstep_timeout    advance anyway after this long without an answer [s wall] (1.0)
   real_time_factor    pace simulated time (0: as fast as possible) (0.0)
   duration            stop after this much time [s] (0: run until stopped)
-  start_outputs       outputs at start (default: the model's nominal rest)
+  start_outputs       outputs at start (default: the model's steady motion or nominal rest)
+  start_velocity      the outputs' rates at start: a steady motion (default: the model's
+                      steady_motion, the ship 3 m/s and the aircraft 53.64 m/s north; else 0)
   initial_offset      added to the start outputs (one per output), at equilibrium
   initial_q_offset    added to the start coordinates (one per coordinate)
   feedback            apply the feedback (true); false: feedforward only
   visualization       the machine as markers on visualization (true)
   wait_for_goals      with sim_time: start the clock once the feedforward has accepted
                       this many goals (0: at once)
+  status_rate         plant/status rate [Hz, wall clock] (2.0)
   gains.<input>.<coordinate or output>   [kp, kd] (defaults: config/gains.yaml)"""
 
 
@@ -57,7 +61,9 @@ def build_node(system: str | None):
     from ..core.solver import Problem
     from ..paths import config_dir
     from . import messages as msgs
+    from .latency import LatencyStats, MessageLatency
     from .params import declare, declare_model, float_list, model_values
+    from .online import start_motion
     from .simulation import (PlanTable, PlantSim, default_gains, gain_targets,
                              gains_from_mapping, initial_state)
 
@@ -68,7 +74,7 @@ def build_node(system: str | None):
                 from rclpy.parameter import Parameter
                 overrides.append(Parameter('system', Parameter.Type.STRING, system))
             super().__init__('plant', parameter_overrides=overrides)
-            model, values = declare_model(self)
+            model, values = declare_model(self, plant=True)
             self.model = model
             self.problem = Problem(model, model_values(model, values))
             self.nominal = Problem(model, {k: v for k, v in values.items()
@@ -77,8 +83,13 @@ def build_node(system: str | None):
             self._make_sim(p)
             self._make_io(p)
             self.publish_state(self.t_ns, None)
+            own = {k: v for k, v in self.problem.params.items()
+                   if v != self.nominal.params.get(k)}
             self.get_logger().info(
-                f'{model.name}: start at outputs {np.round(self.sim.outputs(), 6).tolist()}, '
+                f'{model.name}: start at outputs {np.round(self.sim.outputs(), 6).tolist()}'
+                + (f' moving at {np.round(self.start_rates, 6).tolist()}/s'
+                   if np.any(self.start_rates) else '')
+                + (f', own parameters {own}' if own else '') + ', '
                 f'RK4 at {p["rate"]:g} Hz, tick {self.period_ns / 1e9:g} s, '
                 f'{"simulated time (lockstep)" if self.sim_time else "wall clock"}; '
                 f'gains {self.sim.gains.as_mapping(model)}')
@@ -92,15 +103,17 @@ def build_node(system: str | None):
             self.timeout = p['lockstep_timeout']
             self.rtf = p['real_time_factor']
             self.duration_ns = int(round(p['duration'] * 1e9))
-            y0 = np.asarray(p['start_outputs'], float) if p['start_outputs'] else \
-                nominal.Phi(nominal.nominal(np.zeros(model.m)))
+            y0, yd0 = start_motion(model, p['start_outputs'] or None,
+                                   p['start_velocity'] or None,
+                                   lambda: nominal.Phi(nominal.nominal(np.zeros(model.m))))
             q0, v0, u0 = initial_state(self.problem, y0, output_offset=p['initial_offset'],
-                                       q_offset=p['initial_q_offset'])
+                                       q_offset=p['initial_q_offset'], velocity=yd0)
+            self.start_rates = yd0
             gains = self._declare_gains(nominal, q0, u0)
             if not p['feedback']:
                 gains = gains_from_mapping(model, {})
             self.sim = PlantSim(self.problem, q0, v0, h=self.h, gains=gains)
-            self.hold_u, self.hold_q = u0, q0
+            self.hold_u, self.hold_q, self.hold_v = u0, q0, v0
             now = 0 if self.sim_time else self.get_clock().now().nanoseconds
             self.t0_ns = now - now % self.period_ns
             self.t_ns = self.t0_ns
@@ -112,6 +125,15 @@ def build_node(system: str | None):
             # wall time the current tick was first sent, and last sent (re-sends)
             self.tick_since = self.sent_at = self.wall0 = time.monotonic()
             self.timeouts = 0
+            # what arrives from the feedforward, and how late (nodes/latency.py)
+            self.lat = {'control': MessageLatency(), 'plan': MessageLatency(),
+                        'control_plan': MessageLatency()}
+            self.stamp_age = LatencyStats()     # wall clock: arrival - header stamp
+            self.rtt = LatencyStats()           # sim_time: tick sent -> its control
+            self.rtt_ns = -1                    # the tick whose round trip was taken
+            self.controls = self.fallback_steps = 0
+            self.first_control_wall: float | None = None
+            self.plan_lead: float | None = None     # least plan end - plant time [s]
             self.free_since: tuple[float, int] | None = None
             self.clock_sent_ns = -1
             self.done = self.failed = False
@@ -127,8 +149,15 @@ def build_node(system: str | None):
                 ClockMsg, '/clock', QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
             latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
-            self.create_subscription(JointState, 'control', self.on_control, 10)
-            self.create_subscription(JointState, 'predicted_state', self.on_state, 10)
+            self.pub_status = self.create_publisher(DiagnosticArray, 'plant/status', latched)
+            # the stream of "now" samples: under sim_time every answer counts (reliable);
+            # on the wall clock the newest one does: best effort, so that over a lossy link
+            # a lost sample is not waited for (reliable delivery holds the later ones back
+            # until it is repaired), and the plans are what the plant applies anyway
+            stream = 10 if self.sim_time else QoSProfile(
+                depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+            self.create_subscription(JointState, 'control', self.on_control, stream)
+            self.create_subscription(JointState, 'predicted_state', self.on_state, stream)
             self.create_subscription(JointTrajectory, 'plan', self.on_plan, latched)
             self.create_subscription(JointTrajectory, 'control_plan', self.on_control_plan,
                                      latched)
@@ -138,6 +167,7 @@ def build_node(system: str | None):
                 self.create_subscription(DiagnosticArray, 'feedforward/status',
                                          self.on_ff_status, latched)
             steady = Clock(clock_type=ClockType.STEADY_TIME)
+            self.create_timer(1.0 / p['status_rate'], self.publish_status, clock=steady)
             if self.sim_time:
                 self.create_timer(0.05, self.on_watchdog, clock=steady)
             else:
@@ -165,8 +195,12 @@ def build_node(system: str | None):
                                     'time [s] (0: run until stopped)', low=0.0, high=1e9,
                                     read_only=True)
             d['start_outputs'] = float_list(declare(
-                self, 'start_outputs', [], 'outputs at start (default: the nominal rest)',
-                array_of=float, read_only=True))
+                self, 'start_outputs', [], 'outputs at start (default: the model\'s steady '
+                'motion, else the nominal rest)', array_of=float, read_only=True))
+            d['start_velocity'] = float_list(declare(
+                self, 'start_velocity', [], f'rates of the outputs at start ({m} values): the '
+                'plant starts in that steady motion (default: the model\'s steady motion, '
+                'else at rest)', array_of=float, read_only=True))
             d['initial_offset'] = float_list(declare(
                 self, 'initial_offset', [], f'added to the start outputs ({m} values; the '
                 'plant starts at rest in equilibrium there)', array_of=float, read_only=True))
@@ -182,6 +216,8 @@ def build_node(system: str | None):
                                           'the clock once feedforward/status reports this '
                                           'many accepted goals (0: at once)', low=0,
                                           high=1000000, read_only=True)
+            d['status_rate'] = declare(self, 'status_rate', 2.0, 'rate of plant/status '
+                                       '[Hz, wall clock]', low=0.01, high=100.0)
             return d
 
         def _markers(self, wanted: bool):
@@ -216,10 +252,12 @@ def build_node(system: str | None):
         def _sec(self, ns) -> float:
             return (np.asarray(ns, dtype=np.int64) - self.t0_ns) / 1e9
 
-        def on_control(self, msg) -> None:
+        def on_control(self, msg, info) -> None:
+            self.lat['control'].add_info(info)
             ns, _, _, u = msgs.joint_state_arrays(msg, self.model.u_names)
             if u is None:
                 return
+            self._note_control(ns)
             self.last_u = u
             self.answered_ns = max(self.answered_ns, ns)
             self.any_answer = True
@@ -231,7 +269,8 @@ def build_node(system: str | None):
             if q is not None and v is not None:
                 self.last_qv = (q, v)
 
-        def on_plan(self, msg) -> None:
+        def on_plan(self, msg, info) -> None:
+            self.lat['plan'].add_info(info)
             a = msgs.trajectory_arrays(msg, self.model.q_names)
             if a and a['positions'] is not None and a['velocities'] is not None:
                 self.plan_x.update(self._sec(a['t_ns']), a['positions'], a['velocities'])
@@ -239,10 +278,44 @@ def build_node(system: str | None):
                     self.markers.desired_path = np.array([self.nominal.Phi(q)
                                                           for q in a['positions']])
 
-        def on_control_plan(self, msg) -> None:
+        def on_control_plan(self, msg, info) -> None:
+            self.lat['control_plan'].add_info(info)
             a = msgs.trajectory_arrays(msg, self.model.u_names)
             if a and a['efforts'] is not None:
                 self.plan_u.update(self._sec(a['t_ns']), a['efforts'])
+
+        def _note_control(self, ns: int) -> None:
+            """Counts, the first arrival (logged), the stamp age or the lockstep round trip."""
+            self.controls += 1
+            if self.first_control_wall is None:
+                self.first_control_wall = time.monotonic()
+                self.get_logger().info(f'first control from the feedforward, '
+                                       f'{self.first_control_wall - self.wall0:.2f} s after '
+                                       'start')
+            if not self.sim_time:
+                self.stamp_age.add_ms((self.get_clock().now().nanoseconds - ns) / 1e6)
+            elif ns >= self.clock_sent_ns > self.rtt_ns and \
+                    ns < self.clock_sent_ns + self.period_ns:
+                self.rtt_ns = self.clock_sent_ns        # the answer to the tick we sent
+                self.rtt.add_ms(1e3 * (time.monotonic() - self.tick_since))
+
+        def publish_status(self) -> None:
+            """plant/status: what came from the feedforward and how late (latched, 2 Hz)."""
+            values = {'system': self.model.name, 't': (self.t_ns - self.t0_ns) / 1e9,
+                      'controls': self.controls, 'fallback_steps': self.fallback_steps,
+                      'lockstep_timeouts': self.timeouts}
+            if self.plan_lead is not None:
+                values['plan_lead_ms_min'] = 1e3 * self.plan_lead
+            for name, lat in self.lat.items():
+                values.update(lat.summary(name))
+            if self.sim_time:
+                values.update(self.rtt.summary('lockstep_rtt'))
+            else:
+                values.update(self.stamp_age.summary('control_stamp_age'))
+            level, message = ('ok', 'following the feedforward') if self.controls else \
+                ('warn', 'no control from the feedforward yet')
+            self.pub_status.publish(msgs.status_msg(self.t_ns, f'plant: {self.model.name}',
+                                                    level, message, values))
 
         def on_ff_status(self, msg) -> None:
             values = msgs.status_values(msg)
@@ -314,11 +387,16 @@ def build_node(system: str | None):
                 Qd, Vd = x
             else:
                 q_d, v_d = self.last_qv if self.last_qv is not None else \
-                    (self.hold_q, np.zeros(n))
+                    (self.hold_q, self.hold_v)
                 Qd, Vd = np.tile(q_d, (N, 1)), np.tile(v_d, (N, 1))
+            if self.plan_u.t is not None:
+                lead = self.plan_u.t[-1] - t[-1]
+                self.plan_lead = lead if self.plan_lead is None else min(self.plan_lead, lead)
             if u is not None:
                 U_ff = u[0]
             else:
+                if self.plan_u.t is not None:   # a plan came, but not for this time
+                    self.fallback_steps += 1
                 U_ff = np.tile(self.last_u if self.last_u is not None else self.hold_u, (N, 1))
             return U_ff, Qd, Vd
 

@@ -14,6 +14,7 @@ From Python (the demo): :func:`start_recording` starts it as a process and retur
 from __future__ import annotations
 
 import argparse
+import collections
 import functools
 import os
 import subprocess
@@ -24,11 +25,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Sequence
 
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from ..bag.errors import BagError, DiskFullError
 from ..bag.metadata import Topic
-from ..bag.qos import for_subscription, from_rclpy, to_rclpy
+from ..bag.qos import QosProfile, accepts, for_subscription, from_rclpy, to_rclpy
 from ..bag.schemas import message_class
 from ..bag.writer import FLUSH_PERIOD_S, BagSink, BagWriter, WriterOptions
 from .common import StopFlag, make_executor, ros_session, spin, spin_for, split_ros_args
@@ -38,12 +40,29 @@ NODE_NAME = 'recorder'
 # the loop's topics (INTERFACES.md §Topics), relative so that namespaces apply
 DEFAULT_TOPICS: tuple[str, ...] = (
     'desired_outputs', 'control', 'predicted_state', 'plan', 'control_plan', 'joint_states',
-    'outputs', 'applied_control', 'feedforward/status', 'visualization', '/clock')
+    'outputs', 'applied_control', 'feedforward/status', 'plant/status', 'visualization',
+    '/clock')
 # how often the graph is polled for new publishers [s]
 DISCOVERY_PERIOD_S = 0.2
 # after a stop request: how long to take what already arrived before closing [s]
 DRAIN_S = 0.3
 READY_PREFIX = 'recorder: recording '
+# while a subscription is replaced (a publisher joined with a weaker QoS): messages
+# remembered to write a sample that comes in through both subscriptions once
+DEDUPE_MAX = 10_000
+
+
+@dataclass
+class Recorded:
+    """A topic being recorded: its channel, what its subscription requests, and the
+    subscriptions being retired after a resubscription (kept until the new one has
+    matched every publisher they had, so that nothing is lost in between)."""
+    cls: Any
+    channel: int
+    request: QosProfile
+    subscription: Any
+    retiring: list = field(default_factory=list)
+    seen: collections.OrderedDict = field(default_factory=collections.OrderedDict)
 
 
 @dataclass(frozen=True)
@@ -67,9 +86,12 @@ class RecorderNode(Node):
         self.wanted = {self.resolve_topic_name(t) for t in options.topics}
         self.received = 0
         self.skipped: set[str] = set()
-        self.recording: dict[str, Any] = {}
+        self.recording: dict[str, Recorded] = {}
         self.sim_time = bool(self.get_parameter('use_sim_time').value)
-        self.discovery_timer = self.create_timer(DISCOVERY_PERIOD_S, self.discover)
+        # on the steady clock: under use_sim_time a timer on the node's clock stands
+        # still while /clock does (before the plant starts it, or while it is held)
+        self.discovery_timer = self.create_timer(
+            DISCOVERY_PERIOD_S, self.discover, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.discover()
 
     @property
@@ -84,7 +106,10 @@ class RecorderNode(Node):
 
     def discover(self) -> None:
         for name, types in self.get_topic_names_and_types():
-            if name in self.recording or name in self.skipped or not self.wants(name):
+            if name in self.recording:
+                self.follow(name)
+                continue
+            if name in self.skipped or not self.wants(name):
                 continue
             if len(types) != 1:
                 self.skip(name, f'more than one type ({", ".join(types)})')
@@ -108,14 +133,50 @@ class RecorderNode(Node):
         topic = Topic(name=name, type=msgtype, offered_qos_profiles=offers,
                       type_hash=hashes.pop() if len(hashes) == 1 else '')
         channel = self.writer.add_topic(topic)
-        qos = to_rclpy(for_subscription(offers))
-        self.recording[name] = self.create_subscription(
-            cls, name, functools.partial(self.on_message, channel), qos, raw=True)
+        request = for_subscription(offers)
+        self.recording[name] = Recorded(cls, channel, request,
+                                        self._subscription(name, cls, channel, request))
         print(f'{READY_PREFIX}{name} ({msgtype})', file=sys.stderr, flush=True)
 
-    def on_message(self, channel: int, data: bytes, info: dict) -> None:
+    def _subscription(self, name: str, cls: Any, channel: int, request: QosProfile) -> Any:
+        return self.create_subscription(
+            cls, name, functools.partial(self.on_message, channel, name), to_rclpy(request),
+            raw=True)
+
+    def follow(self, name: str) -> None:
+        """A recorded topic: resubscribe if a publisher joined whose QoS the subscription
+        does not accept (a volatile sender after a transient-local one, best effort after
+        reliable); retire the old subscription once the new one has its publishers."""
+        rec = self.recording[name]
+        if rec.retiring:
+            have = rec.subscription.get_publisher_count()
+            if have >= max(old.get_publisher_count() for old in rec.retiring):
+                for old in rec.retiring:
+                    self.destroy_subscription(old)
+                rec.retiring.clear()
+                rec.seen.clear()
+        offers = tuple(from_rclpy(p.qos_profile) for p in self.get_publishers_info_by_topic(name))
+        if all(accepts(rec.request, o) for o in offers):
+            return
+        request = for_subscription(offers)
+        rec.retiring.append(rec.subscription)
+        rec.request = request
+        rec.subscription = self._subscription(name, rec.cls, rec.channel, request)
+        print(f'recorder: {name}: a publisher offers {request.reliability}, '
+              f'{request.durability}: subscribed again with that', file=sys.stderr, flush=True)
+
+    def on_message(self, channel: int, name: str, data: bytes, info: dict) -> None:
         if self.full or self.writer.failed is not None:
             return
+        rec = self.recording.get(name)
+        if rec is not None and rec.retiring:        # the same sample may come twice
+            key = (info.get('source_timestamp'), info.get('publication_sequence_number'),
+                   hash(data))
+            if key in rec.seen:
+                return
+            rec.seen[key] = None
+            if len(rec.seen) > DEDUPE_MAX:
+                rec.seen.popitem(last=False)
         if self.sim_time:
             log_time = self.get_clock().now().nanoseconds
         else:

@@ -8,6 +8,9 @@
   system may add pairs on other coordinates (the cranes damp the payload swing through
   the rope angles). A system without an entry gets a pair on the coordinate with the
   largest entry of B = dQ/du for that input, kp = M_cc w^2, kd = 2 zeta M_cc w.
+  For q' = A(q) v with A != I (ship, aircraft: body velocities) the coordinate errors are
+  taken along the desired body axes, A(q_d)^-1 (q_d - q): along-track and cross-track for
+  a vehicle, whatever its heading (for A = I nothing changes).
 * ``PlanTable`` holds the latest received plan (times and values) and interpolates it at
   the plant's time: cubic Hermite (with the velocities for positions, Catmull-Rom slopes
   for the inputs), linear for velocities.
@@ -37,7 +40,8 @@ class GainsError(ValueError):
 @dataclass(frozen=True)
 class Gains:
     """Feedback u = u_ff + Kp (q_d - q) + Kd (v_d - v) + Ky (y_d - y) + Kyd (y_d' - y'),
-    y = Phi(q) the outputs, y' = C(q) v. Kp, Kd (m, n); Ky, Kyd (m, m)."""
+    y = Phi(q) the outputs, y' = C(q) v. Kp, Kd (m, n); Ky, Kyd (m, m). Where A != I the
+    coordinate error is A(q_d)^-1 (q_d - q) (in the frame of the velocities)."""
     Kp: np.ndarray
     Kd: np.ndarray
     Ky: np.ndarray
@@ -59,9 +63,13 @@ class Gains:
             out[u] = pairs
         return out
 
-    def state_matrices(self, C: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(Kp + Ky C, Kd + Kyd C): the gains on (q, v) to first order about a state."""
-        return self.Kp + self.Ky @ C, self.Kd + self.Kyd @ C
+    def state_matrices(self, C: np.ndarray, A: np.ndarray | None = None
+                       ) -> tuple[np.ndarray, np.ndarray]:
+        """(Kp A^-1 + Ky C A^-1, Kd + Kyd C): the gains on (q, v) to first order about a
+        state at rest (A: the kinematics there, None for A = I)."""
+        Kp = self.Kp if A is None else np.linalg.solve(A.T, self.Kp.T).T
+        Py = self.Ky @ (C if A is None else np.linalg.solve(A.T, C.T).T)
+        return Kp + Py, self.Kd + self.Kyd @ C
 
 
 def gain_targets(model) -> dict[str, tuple[str, int]]:
@@ -145,10 +153,13 @@ def default_gains(problem: Problem, config_dir: Path | None, q: np.ndarray, u: n
 # --- the plant -----------------------------------------------------------------------------
 
 def initial_state(problem: Problem, start_outputs: np.ndarray, *,
-                  output_offset: Sequence[float] = (), q_offset: Sequence[float] = ()
+                  output_offset: Sequence[float] = (), q_offset: Sequence[float] = (),
+                  velocity: Sequence[float] | None = None
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(q0, v0, u0): the static equilibrium with the outputs at start_outputs +
-    output_offset, then q_offset added to the coordinates; at rest."""
+    output_offset, then q_offset added to the coordinates; at rest. With ``velocity`` (the
+    outputs' rates) the steady straight motion there instead: a ship under way, an
+    aircraft in trim (for the plant's own parameters)."""
     model = problem.model
     y = np.asarray(start_outputs, dtype=float).copy()
     if len(output_offset):
@@ -157,7 +168,12 @@ def initial_state(problem: Problem, start_outputs: np.ndarray, *,
             raise ValueError(f'initial_offset must have {model.m} values (outputs '
                              f'{", ".join(model.output_names)}), got {len(off)}')
         y = y + off
-    q, v, u = steady_state(problem, y, np.zeros(model.m))
+    yd = np.zeros(model.m) if velocity is None or not len(velocity) else \
+        np.asarray(velocity, dtype=float)
+    if yd.shape != (model.m,):
+        raise ValueError(f'start_velocity must have {model.m} values (outputs '
+                         f'{", ".join(model.output_names)}), got {len(yd)}')
+    q, v, u = steady_state(problem, y, yd)
     if len(q_offset):
         dq = np.asarray(q_offset, dtype=float)
         if dq.shape != (model.n,):
@@ -166,6 +182,11 @@ def initial_state(problem: Problem, start_outputs: np.ndarray, *,
         q = q + dq
     if not (np.all(np.isfinite(q)) and np.all(np.isfinite(u))):
         raise ValueError(f'no equilibrium found at outputs {y.tolist()}')
+    if np.any(yd):
+        resid = np.max(np.abs(problem.accel(q, v, u)))
+        if not resid <= 1e-6 * (1.0 + np.max(np.abs(v))):
+            raise ValueError(f'no steady motion found at outputs {y.tolist()}, rates '
+                             f'{yd.tolist()} (accelerations {resid:.3g} left)')
     return q, v, u
 
 
@@ -192,7 +213,11 @@ def step_function(problem: Problem) -> ca.Function:
     q, v = x[:n], x[n:]
     Phi = ca.Function('Phi', [sym.s.q, sym.pvec], [sym.Phi])
     C = ca.Function('C', [sym.s.q, sym.pvec], [sym.C])
-    u = (u_ff + ca.mtimes(Kp, q_d - q) + ca.mtimes(Kd, v_d - v)
+    if sym.identity_A:
+        dq = q_d - q
+    else:                   # along the desired body axes (see Gains)
+        dq = ca.solve(ca.Function('A', [sym.s.q, sym.pvec], [sym.A])(q_d, p), q_d - q)
+    u = (u_ff + ca.mtimes(Kp, dq) + ca.mtimes(Kd, v_d - v)
          + ca.mtimes(Ky, Phi(q_d, p) - Phi(q, p))
          + ca.mtimes(Kyd, ca.mtimes(C(q_d, p), v_d) - ca.mtimes(C(q, p), v)))
 
@@ -370,10 +395,9 @@ def _slope(tt: np.ndarray, vals: np.ndarray, i: int) -> np.ndarray:
     return (vals[hi] - vals[lo]) / (tt[hi] - tt[lo])
 
 
-def lqr_gains(problem: Problem, q: np.ndarray, u: np.ndarray, *, q_weights: Sequence[float],
-              v_weights: Sequence[float], u_weights: Sequence[float]) -> Gains:
-    """LQR state feedback about the equilibrium (q, 0, u) (a design aid for gains.yaml)."""
-    from scipy.linalg import solve_continuous_are
+def linearize(problem: Problem, q: np.ndarray, v: np.ndarray, u: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """(A, B) of x' = f(x, u), x = [q, v] (q' = A v, v' = M^-1 Q), at (q, v, u)."""
     sym = problem.sym
     n = problem.model.n
     x = ca.SX.sym('x', 2 * n)
@@ -381,10 +405,36 @@ def lqr_gains(problem: Problem, q: np.ndarray, u: np.ndarray, *, q_weights: Sequ
     qd, vd = sym.f_forward(x[:n], x[n:], uu, problem.p)
     f = ca.vertcat(qd, vd)
     jac = ca.Function('lin', [x, uu], [ca.jacobian(f, x), ca.jacobian(f, uu)])
-    A, B = (np.array(a.full()) for a in jac(np.concatenate([q, np.zeros(n)]), u))
+    A, B = (np.array(a.full()) for a in jac(np.concatenate([q, v]), u))
+    return A, B
+
+
+def closed_loop_matrix(problem: Problem, gains: Gains, q: np.ndarray, v: np.ndarray,
+                       u: np.ndarray) -> np.ndarray:
+    """The error dynamics of the plant under ``gains`` about the state (q, v, u) (a rest,
+    or a steady motion, about which the vehicles' dynamics do not depend on the position
+    and heading), to first order: A - B [Kp A(q)^-1, Kd] (no output pairs)."""
+    A, B = linearize(problem, q, v, u)
+    Kq = gains.Kp if problem.sym.identity_A else \
+        np.linalg.solve(problem.A(q).T, gains.Kp.T).T
+    return A - B @ np.hstack([Kq, gains.Kd])
+
+
+def lqr_gains(problem: Problem, q: np.ndarray, u: np.ndarray, *, q_weights: Sequence[float],
+              v_weights: Sequence[float], u_weights: Sequence[float],
+              v: np.ndarray | None = None) -> Gains:
+    """LQR state feedback about the equilibrium (q, 0, u), or about the steady motion
+    (q, v, u) (a design aid for gains.yaml). Where A != I the coordinate gains are turned
+    into the frame of the velocities (Kp A(q): see Gains), so that the same numbers hold
+    for every heading."""
+    from scipy.linalg import solve_continuous_are
+    n = problem.model.n
+    v = np.zeros(n) if v is None else np.asarray(v, dtype=float)
+    A, B = linearize(problem, q, v, u)
     Qw = np.diag(np.concatenate([q_weights, v_weights]))
     Rw = np.diag(u_weights)
     P = solve_continuous_are(A, B, Qw, Rw)
     K = np.linalg.solve(Rw, B.T @ P)
     m = problem.model.m
-    return Gains(K[:, :n], K[:, n:], np.zeros((m, m)), np.zeros((m, m)))
+    Kp = K[:, :n] if problem.sym.identity_A else K[:, :n] @ problem.A(q)
+    return Gains(Kp, K[:, n:], np.zeros((m, m)), np.zeros((m, m)))

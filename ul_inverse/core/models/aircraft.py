@@ -163,6 +163,9 @@ MODEL = Model(
     v_names=('u', 'v', 'w', 'p', 'q', 'r'), u_names=('delta_a', 'delta_e', 'delta_r', 'T'),
     output_names=('x', 'y', 'z', 'phi'), parameters=PARAMETERS, equations=equations,
     nominal=nominal,
+    # trim: level at 1000 m, 53.64 m/s north (it cannot rest); the plant flies the full model
+    steady_motion=((0.0, 0.0, -1000.0, 0.0), (53.64, 0.0, 0.0, 0.0)),
+    plant_params={'control_forces': True},
     description='Navion light aircraft, linear aerodynamics; CG path in time and bank angle '
                 'prescribed',
 )

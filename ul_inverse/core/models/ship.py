@@ -158,6 +158,7 @@ MODEL = Model(
     name='ship', q_names=('x', 'y', 'psi'), v_names=('surge', 'sway', 'yaw_rate'),
     u_names=('delta', 'T'), output_names=('x_P', 'y_P'), parameters=PARAMETERS,
     equations=equations, nominal=nominal, derive=derive,
+    steady_motion=((0.0, 0.0), (3.0, 0.0)),         # under way: 3 m/s, heading north
     description='surface ship, Clarke (1983) linear manoeuvring model; a point of the centre '
                 'line follows a path in time',
 )

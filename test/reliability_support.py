@@ -1,0 +1,276 @@
+"""Shared by the test_reliability_* files: helper processes and what they measured.
+
+Run as a script inside a loop's domain (``Loop.start`` runs ``python -m ul_inverse.cli``,
+so the tests start these with ``subprocess`` and the loop's environment):
+
+    python test/reliability_support.py flood SPEC_JSON    goals at a fixed rate
+    python test/reliability_support.py probe SPEC_JSON    what one domain's graph shows
+    python test/reliability_support.py publish SPEC_JSON  numbered messages, logged
+
+Each writes a JSON document to ``spec['out']`` and prints ``matched`` / ``ready`` once it
+is connected.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+
+# the kinds of goal a flood sends, in turn; 'valid' is a rest-to-rest move (stamp 0)
+MALFORMED = ('wrong_names', 'nan', 'ragged', 'empty', 'unsorted', 'inf')
+
+
+def goal_message(kind: str, i: int, names: list[str], target: list[float],
+                 duration: float):
+    """The i-th goal of a flood: ``valid`` (to ``target`` moved a little with i, at rest
+    after ``duration`` s) or one of MALFORMED."""
+    import numpy as np
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+    from ul_inverse.nodes.messages import duration_msg, goal_msg
+    y = np.array([target], dtype=float)
+    y[0, 0] += 0.05 * math.sin(0.01 * i)
+    if kind == 'valid':
+        return goal_msg(names, [duration], y, np.zeros_like(y), np.zeros_like(y))
+    if kind == 'wrong_names':
+        return goal_msg([n + '_' for n in names], [duration], y)
+    if kind == 'nan':
+        y[0, -1] = math.nan
+        return goal_msg(names, [duration], y)
+    if kind == 'inf':
+        y[0, 0] = math.inf
+        return goal_msg(names, [duration], y)
+    if kind == 'ragged':
+        return goal_msg(names, [duration], y[:, :-1] if y.shape[1] > 1 else
+                        np.zeros((1, 2)))
+    if kind == 'empty':
+        msg = JointTrajectory()
+        msg.joint_names = list(names)
+        return msg
+    if kind == 'unsorted':
+        msg = goal_msg(names, [duration, duration / 2], np.vstack([y, y]))
+        return msg
+    raise ValueError(f'unknown goal kind {kind!r}')
+
+
+def _init(name: str):
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    return rclpy, rclpy.create_node(name)
+
+
+def flood(spec: dict[str, Any]) -> None:
+    """Publish goals at spec['rate'] Hz for spec['duration'] s, kinds in turn from
+    spec['kinds']; then write {'sent': {kind: n}, 'rate': achieved Hz, 'wall': [start,
+    end]} (time.time())."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from trajectory_msgs.msg import JointTrajectory
+    rclpy, node = _init('flood')
+    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    pub = node.create_publisher(JointTrajectory, 'desired_outputs', qos)
+    t0 = time.monotonic()
+    while pub.get_subscription_count() == 0:
+        if time.monotonic() - t0 > spec.get('wait', 30):
+            print('no subscriber', flush=True)
+            sys.exit(3)
+        rclpy.spin_once(node, timeout_sec=0.01)
+    time.sleep(0.5)
+    print('matched', flush=True)
+    kinds = spec['kinds']
+    messages = {k: [goal_message(k, i, spec['names'], spec['target'], spec['goal_duration'])
+                    for i in range(spec.get('variants', 50))] for k in set(kinds)}
+    sent: dict[str, int] = {k: 0 for k in kinds}
+    period = 1.0 / spec['rate']
+    start_wall, start = time.time(), time.monotonic()
+    end = start + spec['duration']
+    i = 0
+    while True:
+        now = time.monotonic()
+        if now >= end:
+            break
+        due = int((now - start) / period) + 1
+        while i < due:
+            kind = kinds[i % len(kinds)]
+            variants = messages[kind]
+            pub.publish(variants[(i // len(kinds)) % len(variants)])
+            sent[kind] += 1
+            i += 1
+        time.sleep(max(0.0, start + i * period - time.monotonic()))
+    elapsed = time.monotonic() - start
+    out = {'sent': sent, 'total': i, 'rate': i / elapsed, 'wall': [start_wall, time.time()]}
+    Path(spec['out']).write_text(json.dumps(out))
+    print('done', json.dumps(out), flush=True)
+    node.destroy_node()
+    rclpy.shutdown()
+
+
+def probe(spec: dict[str, Any]) -> None:
+    """Publish a marker topic spec['marker'] and, for spec['duration'] s, note the graph
+    (topics, nodes) and the outputs of the plant; then write them."""
+    from std_msgs.msg import Empty
+    from sensor_msgs.msg import JointState
+    rclpy, node = _init('probe')
+    marker = node.create_publisher(Empty, spec['marker'], 10)
+    outputs: list[list[float]] = []
+    node.create_subscription(JointState, 'outputs',
+                             lambda m: outputs.append(list(m.position)), 10)
+    print('ready', flush=True)
+    topics: set[str] = set()
+    nodes: dict[str, int] = {}
+    end = time.monotonic() + spec['duration']
+    while time.monotonic() < end:
+        marker.publish(Empty())
+        rclpy.spin_once(node, timeout_sec=0.05)
+        topics |= {name for name, _ in node.get_topic_names_and_types()}
+        seen: dict[str, int] = {}
+        for name, ns in node.get_node_names_and_namespaces():
+            key = ns.rstrip('/') + '/' + name
+            seen[key] = seen.get(key, 0) + 1
+        for key, n in seen.items():
+            nodes[key] = max(nodes.get(key, 0), n)
+    Path(spec['out']).write_text(json.dumps({'topics': sorted(topics), 'nodes': nodes,
+                                             'outputs': outputs[-5:],
+                                             'n_outputs': len(outputs)}))
+    node.destroy_node()
+    rclpy.shutdown()
+
+
+def publish(spec: dict[str, Any]) -> None:
+    """Numbered sensor_msgs/JointState (name [spec['tag']], position [i]) on spec['topic'],
+    spec['count'] of them every spec['period'] s, with spec['durability'] (volatile or
+    transient_local); first waits for a subscriber if spec['wait'] (s), else starts at
+    once. Logs ``i time_ns`` per message to spec['log']; stays spec['hold'] s after.
+    Starts like a ul_inverse node (``prepare_environment``)."""
+    from ul_inverse.nodes.common import prepare_environment
+    prepare_environment()
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+    rclpy, node = _init('publisher_' + spec['tag'])
+    durability = {'volatile': DurabilityPolicy.VOLATILE,
+                  'transient_local': DurabilityPolicy.TRANSIENT_LOCAL}[spec['durability']]
+    pub = node.create_publisher(JointState, spec['topic'], QoSProfile(
+        depth=spec.get('depth', 10), reliability=ReliabilityPolicy.RELIABLE,
+        durability=durability))
+    if spec.get('wait'):
+        end = time.monotonic() + spec['wait']
+        while pub.get_subscription_count() == 0 and time.monotonic() < end:
+            time.sleep(0.01)
+        time.sleep(0.5)
+    print('publishing', flush=True)
+    with open(spec['log'], 'w') as log:
+        for i in range(spec['count']):
+            pub.publish(JointState(name=[spec['tag']], position=[float(i)]))
+            log.write(f'{i} {time.time_ns()}\n')
+            log.flush()
+            time.sleep(spec['period'])
+    print('published', flush=True)
+    end = time.monotonic() + spec.get('hold', 0.0)
+    while time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    node.destroy_node()
+    rclpy.shutdown()
+
+
+def sent(log: Path) -> list[tuple[int, int]]:
+    """(number, time_ns) of what a ``publish`` helper sent."""
+    return [(int(i), int(t)) for i, t in (line.split() for line in log.read_text().splitlines()
+                                          if line.strip())]
+
+
+def recorded(bag: Path, topic: str) -> dict[str, list[int]]:
+    """Per publisher tag, the numbers of its JointStates on ``topic`` in the bag."""
+    from rosbags.typesys import Stores, get_typestore
+    from ul_inverse.bag.reader import BagReader
+    store = get_typestore(Stores.ROS2_JAZZY)
+    out: dict[str, list[int]] = {}
+    with BagReader(bag) as reader:
+        for m in reader.messages([topic]):
+            msg = store.deserialize_cdr(m.data, m.type)
+            out.setdefault(str(msg.name[0]), []).append(int(msg.position[0]))
+    return out
+
+
+def read_loop_bag(bag: Path) -> dict[str, Any]:
+    """The topics the reliability tests look at, decoded (rosbags): per topic a list of
+    (log time s, stamp s, message); the status as (log time s, values, message)."""
+    from rosbags.typesys import Stores, get_typestore
+    from ul_inverse.bag.reader import BagReader
+    store = get_typestore(Stores.ROS2_JAZZY)
+    out: dict[str, Any] = {'counts': {}, 'status': []}
+    wanted = ('/control', '/predicted_state', '/outputs', '/plan')
+    with BagReader(bag) as reader:
+        out['counts'] = dict(reader.topic_counts)
+        for m in reader.messages([*wanted, '/feedforward/status']):
+            msg = store.deserialize_cdr(m.data, m.type)
+            if m.topic == '/feedforward/status':
+                st = msg.status[0]
+                out['status'].append((m.log_time / 1e9, {kv.key: kv.value
+                                                         for kv in st.values}, st.message))
+                continue
+            stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            out.setdefault(m.topic, []).append((m.log_time / 1e9, stamp, msg))
+    return out
+
+
+def tracking_error(run: dict[str, Any], problem) -> tuple:
+    """(receive times s, |y - Phi(q_d)|) at the plant's outputs, q_d the feedforward's
+    predicted_state interpolated at the outputs' stamps (wall-clock stamps)."""
+    import numpy as np
+    pred = sorted(((s, np.asarray(m.position, float)) for _, s, m in run['/predicted_state']),
+                  key=lambda x: x[0])
+    tp = np.array([s for s, _ in pred])
+    tp, first = np.unique(tp, return_index=True)
+    Q = np.array([q for _, q in pred])[first]
+    outs = sorted(((s, t, np.asarray(m.position, float)) for t, s, m in run['/outputs']),
+                  key=lambda x: x[0])
+    ts = np.array([s for s, _, _ in outs])
+    keep = (ts >= tp[0]) & (ts <= tp[-1])
+    ts = ts[keep]
+    Y = np.array([y for _, _, y in outs])[keep]
+    recv = np.array([t for _, t, _ in outs])[keep]
+    Qi = np.column_stack([np.interp(ts, tp, Q[:, j]) for j in range(Q.shape[1])])
+    Yd = np.array([problem.Phi(q) for q in Qi])
+    return recv, np.linalg.norm(Y - Yd, axis=1)
+
+
+def start_helper(kind: str, spec: dict[str, Any], env: dict[str, str], log: Path
+                 ) -> subprocess.Popen:
+    """Start ``reliability_support.py KIND SPEC`` with ``env`` (a loop's), output in log."""
+    env = dict(env, PYTHONPATH=str(ROOT) + os.pathsep + env.get('PYTHONPATH', ''))
+    out = open(log, 'w')
+    proc = subprocess.Popen([sys.executable, str(Path(__file__)), kind, json.dumps(spec)],
+                            stdout=out, stderr=subprocess.STDOUT, env=env,
+                            start_new_session=True)
+    out.close()
+    return proc
+
+
+def start_cli(args: list[str], env: dict[str, str], log: Path) -> subprocess.Popen:
+    """``python -m ul_inverse.cli ARGS`` with ``env``, output in ``log``."""
+    env = dict(env, PYTHONPATH=str(ROOT) + os.pathsep + env.get('PYTHONPATH', ''))
+    out = open(log, 'w')
+    proc = subprocess.Popen([sys.executable, '-m', 'ul_inverse.cli', *args], stdout=out,
+                            stderr=subprocess.STDOUT, env=env, start_new_session=True)
+    out.close()
+    return proc
+
+
+def wait_for_text(log: Path, text: str, timeout: float) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if log.exists() and text in log.read_text(errors='replace'):
+            return True
+        time.sleep(0.05)
+    return False
+
+
+if __name__ == '__main__':
+    {'flood': flood, 'probe': probe, 'publish': publish}[sys.argv[1]](json.loads(sys.argv[2]))

@@ -1,0 +1,234 @@
+"""The loop across hosts (issue 10): feedforward on one host, plant + recorder on another.
+
+Two hosts on this machine (test/cross_host_support.py): two network namespaces made here,
+joined by a veth pair with addresses of their own (10.231.71.1/24 and .2), deleted again
+at the end, even on failure. Processes run in them under ``ip netns exec``
+(``Loop(wrap=...)``); what crosses between them goes over the veth (UDP; the bytes are
+counted), as between two machines.
+
+- SUBNET discovery (multicast on the veth) closes the loop: the overhead crane with its
+  +10 % payload mass, in simulated time (a lockstep round trip over the link every tick).
+- The default discovery (LOCALHOST) keeps the hosts apart; ``ROS_STATIC_PEERS`` opens them.
+- A slow, lossy link, 20 +- 5 ms each way and 2 % loss: netem is missing here, so a third
+  namespace routes between the two and passes every packet through a userspace relay
+  (test/lossy_link.py, a tun device); multicast does not cross a router, so discovery is by
+  ``ROS_STATIC_PEERS``; the loop runs on the wall clock (a lockstep over 40 ms round trips
+  would run ~8x slower than real time), the plant applying the plan at its own time.
+
+Needs root (``ip netns``, veth, tun); skipped with the reason otherwise.
+"""
+from __future__ import annotations
+
+import math
+import os
+import re
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+from cross_host_support import Hosts, remove_stale, tracking_against_plans, why_not
+from ul_inverse.core.models import get_model
+from ul_inverse.core.solver import Problem
+from ul_inverse.demo import read_run, run_loop, scenario, tracking
+from ul_inverse.loop import Loop, ros_args
+
+pytestmark = pytest.mark.ros
+
+DELAY_S, JITTER_S, LOSS = 0.020, 0.005, 0.02    # the slow link, each way
+PROBE_WAIT = 20.0       # s wall: for a plant on the feedforward's host to get control
+APART_WAIT = 3.0        # s more for the other host's plant to (not) get it
+GOAL_LEAD = 8.0         # s wall from starting the processes to the goal's start (--at)
+SETTLE = 2.0            # s after the goal's end
+FIRST = 'first control from the feedforward'        # the plant's log line
+
+
+@pytest.fixture(scope='module')
+def can_make_hosts():
+    why = why_not()
+    if why:
+        pytest.skip(f'two hosts as network namespaces: {why}')
+    remove_stale()
+
+
+@pytest.fixture
+def link(can_make_hosts):
+    hosts = Hosts('l', 'link')
+    try:
+        yield hosts
+    finally:
+        hosts.close()
+    assert not hosts.left_over()
+
+
+@pytest.fixture
+def routed(can_make_hosts):
+    if not os.path.exists('/dev/net/tun'):
+        pytest.skip('no /dev/net/tun: the lossy link needs a tun device')
+    hosts = Hosts('r', 'routed')
+    try:
+        yield hosts
+    finally:
+        hosts.close()
+    assert not hosts.left_over()
+
+
+# --- discovery across the hosts -----------------------------------------------------------
+
+def test_the_loop_closes_across_two_hosts(link, tmp_path):
+    """SUBNET discovery, sim time: feedforward on A, plant + recorder + goal on B."""
+    sc = scenario('overhead_crane')
+    assert sc.plant_params == {'m': 110.0} and sc.initial_offset == (0.1, 0.0, 0.0)
+    model = get_model(sc.system)
+    problem = Problem(model)
+    rx0 = link.bytes_received(link.b, link.dev_b)
+    res = run_loop(sc, tmp_path / 'run.mcap', log_dir=tmp_path / 'logs',
+                   env={'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET'},
+                   wrap={'feedforward': link.exec_(link.a), '*': link.exec_(link.b)})
+    crossed = link.bytes_received(link.b, link.dev_b) - rx0
+    run = read_run(res.bag, model)
+    rms = tracking(problem, run, 2.0)['rms']
+    ps, ff = run['plant_status'][-1], run['status'][-1]
+    print(f'\nacross two hosts (SUBNET): RMS after 2 s {rms:.4g} m, wall {res.wall:.1f} s, '
+          f'{crossed / 1e6:.2f} MB A -> B over the veth; control one-way latency mean '
+          f'{ps.get("control_latency_ms_mean")} ms (p95 {ps.get("control_latency_ms_p95")}, '
+          f'transport {ps.get("control_transport_ms_mean")}), lockstep round trip mean '
+          f'{ps.get("lockstep_rtt_ms_mean")} ms (p95 {ps.get("lockstep_rtt_ms_p95")}); '
+          f'/clock at the feedforward {ff.get("clock_latency_ms_mean")} ms; '
+          f'{ps.get("controls")} controls')
+    assert rms <= 0.02
+    assert tracking(problem, run, 0.0)['rms'] > rms         # the offset was there
+    assert crossed > 500_000        # the plans and controls went over the link
+    assert len(run['control'].t) > 1000             # the recorder on B got A's topics
+    assert int(ps['controls']) > 1000 and int(ps['lockstep_timeouts']) == 0
+    assert 0 < float(ps['control_latency_ms_mean']) < 100
+    assert 0 < float(ps['lockstep_rtt_ms_mean']) < 100
+    assert 0 < float(ff['clock_latency_ms_mean']) < 100
+    assert int(ps['fallback_steps']) == 0           # always a plan for the plant's time
+
+
+def _default_discovery(loop: Loop) -> None:
+    """Leave discovery to the nodes' own default (nodes/common.py: LOCALHOST)."""
+    loop.env.pop('ROS_AUTOMATIC_DISCOVERY_RANGE', None)
+    loop.env.pop('ROS_STATIC_PEERS', None)
+
+
+PLANT = ['plant', *ros_args({'system': 'overhead_crane'})]
+FEEDFORWARD = ['feedforward', *ros_args({'system': 'overhead_crane'})]
+
+
+def test_with_the_default_discovery_the_hosts_do_not_see_each_other(link, tmp_path):
+    with Loop(tmp_path / 'logs', wrap={'feedforward': link.exec_(link.a),
+                                       'plant_a': link.exec_(link.a),
+                                       'plant_b': link.exec_(link.b)}) as loop:
+        _default_discovery(loop)
+        loop.start('feedforward', FEEDFORWARD)
+        loop.start('plant_a', PLANT)
+        loop.start('plant_b', PLANT)
+        assert loop.wait_for_log('plant_a', FIRST, PROBE_WAIT), loop.tail('plant_a')
+        t_local = time.monotonic() - loop.procs['plant_a'].started
+        time.sleep(APART_WAIT)
+        log_b = loop.tail('plant_b', 200)
+        apart = time.monotonic() - loop.procs['plant_b'].started
+    print(f'\nLOCALHOST: the plant on A had control {t_local:.1f} s after its start, the plant '
+          f'on B none in {apart:.1f} s')
+    assert 'start at outputs' in log_b                  # it ran all along
+    assert FIRST not in log_b, log_b
+
+
+def test_static_peers_on_one_host_alone_join_them(link, tmp_path):
+    """The feedforward keeps the default; the plant names A in ROS_STATIC_PEERS."""
+    with Loop(tmp_path / 'logs', wrap={
+            'feedforward': link.exec_(link.a),
+            'plant': link.exec_(link.b, ROS_STATIC_PEERS=link.addr_a)}) as loop:
+        _default_discovery(loop)
+        loop.start('feedforward', FEEDFORWARD)
+        loop.start('plant', PLANT)
+        assert loop.wait_for_log('plant', FIRST, PROBE_WAIT), loop.tail('plant')
+        t_peers = time.monotonic() - loop.procs['plant'].started
+    print(f'\nROS_STATIC_PEERS={link.addr_a} on B only: control {t_peers:.1f} s after the '
+          'plant started')
+
+
+# --- a slow, lossy link -------------------------------------------------------------------
+
+@dataclass
+class WallRun:
+    bag: Path
+    origin: float           # s, the feedforward's planner time 0 (ROS time)
+    t_goal: float           # s, the goal's stamp
+    t_splice: float         # s, where the feedforward spliced it in
+    cpu: dict
+
+
+def run_wall_clock(hosts: Hosts, sc, folder: Path) -> WallRun:
+    """Feedforward on A, recorder + plant + goal on B, all on the wall clock, discovery by
+    static peers (LOCALHOST + the other host); ends 2 s after the goal's end."""
+    bag = folder / 'run.mcap'
+    on_a = hosts.exec_(hosts.a, ROS_STATIC_PEERS=hosts.addr_b)
+    on_b = hosts.exec_(hosts.b, ROS_STATIC_PEERS=hosts.addr_a)
+    origin = float(math.floor(time.time()))
+    with Loop(folder / 'logs', wrap={'feedforward': on_a, '*': on_b}) as loop:
+        _default_discovery(loop)
+        # all at once (discovery over the slow link takes seconds); the goal is stamped
+        # for a time after everything is up, so it is planned before it is due
+        t_goal = time.time() + GOAL_LEAD
+        loop.start('recorder', ['record', '-o', str(bag)])
+        loop.start('feedforward', ['feedforward', *ros_args({'system': sc.system,
+                                                             'time_origin': origin})])
+        loop.start('plant', ['plant', *ros_args({'system': sc.system, **sc.plant_params,
+                                                 'initial_offset': list(sc.initial_offset)})])
+        loop.start('goal', ['goal', sc.system, '--to', *[repr(float(x)) for x in sc.to],
+                            '--duration', repr(sc.duration), '--at', repr(t_goal),
+                            '--wait', '--timeout', '30'])
+        for name, text in (('feedforward', 'holding'), ('plant', FIRST), ('goal', 'accepted:')):
+            assert loop.wait_for_log(name, text, 45.0), loop.tail(name)
+        m = re.search(r'from t=(\S+) s, .* ends (\S+) s', loop.tail('feedforward', 200))
+        assert m, loop.tail('feedforward')
+        t_splice, end = origin + float(m.group(1)), origin + float(m.group(2)) + SETTLE
+        while time.time() < end:
+            assert loop.procs['plant'].running(), loop.tail('plant')
+            time.sleep(0.1)
+        for name in ('plant', 'feedforward'):
+            loop.stop(name)
+        loop.stop('recorder', grace=10.0)
+        cpu = {k: round(v, 1) for k, v in loop.cpu.items()}
+    return WallRun(bag, origin, t_goal, t_splice, cpu)
+
+
+def test_a_slow_lossy_link_costs_the_wall_clock_loop_no_tracking(routed, tmp_path):
+    """20 +- 5 ms each way, 2 % packet loss: the plant applies the feedforward planned for
+    its own time, so the crane tracks as without the delay (3.3 mm here either way)."""
+    sc = scenario('overhead_crane')
+    model = get_model(sc.system)
+    routed.start_relay(tmp_path / 'relay.log', DELAY_S, JITTER_S, LOSS)
+    w = run_wall_clock(routed, sc, tmp_path)
+    counts = routed.relay_counts()
+    assert counts, (tmp_path / 'relay.log').read_text()
+    run = read_run(w.bag, model)
+    tr = tracking_against_plans(Problem(model), w.bag, run, w.t_splice, w.origin)
+    ps = run['plant_status'][-1]
+    lost = counts['dropped'] / max(counts['in'], 1)
+    print(f'\nslow lossy link ({DELAY_S * 1e3:g} +- {JITTER_S * 1e3:g} ms, {LOSS:.0%} loss, '
+          f'wall clock): RMS from the splice {tr["rms"]:.4g} m (max {tr["max"]:.3g}, '
+          f'{tr["samples"]} samples); relay {counts} ({lost:.2%} dropped); control one-way '
+          f'latency mean {ps.get("control_latency_ms_mean")} ms (transport '
+          f'{ps.get("control_transport_ms_mean")}), p50 {ps.get("control_latency_ms_p50")}, '
+          f'p95 {ps.get("control_latency_ms_p95")}, max {ps.get("control_latency_ms_max")}; '
+          f'stamp age mean {ps.get("control_stamp_age_ms_mean")} ms; control_plan latency '
+          f'mean {ps.get("control_plan_latency_ms_mean")} ms; plan lead min '
+          f'{ps.get("plan_lead_ms_min")} ms; {ps.get("fallback_steps")} steps without a plan; '
+          f'{ps.get("controls")} controls received ({len(run["control"].t)} recorded); goal '
+          f'spliced {w.t_splice - w.t_goal:+.2f} s from its stamp; CPU s {w.cpu}')
+    assert tr['samples'] > 100 and len(run['control'].t) > 1000
+    assert tr['rms'] <= 0.02
+    assert abs(w.t_splice - w.t_goal) < 0.01           # planned before it was due
+    assert 0.01 < lost < 0.04                           # the link did lose packets
+    assert 15.0 < float(ps['control_transport_ms_mean']) < 60.0     # and delay them
+    assert float(ps['plan_lead_ms_min']) > 100.0        # the plan always reached ahead
+    # steps without a plan for the plant's time: none while the goal ran; at start-up a
+    # few can be (the plant, starting on 2 busy cores, lagging behind the wall clock when
+    # the only plan it had began after its time: it applies the latest control then)
+    at_splice = next(p for p in run['plant_status'] if float(p['_stamp']) >= w.t_splice)
+    assert int(ps['fallback_steps']) == int(at_splice['fallback_steps'])

@@ -1,0 +1,187 @@
+"""The feedforward under a flood of goals, malformed goals, a plant killed and restarted,
+and a goal the crane cannot follow, all in one run over DDS (wall clock, overhead crane,
+payload +10 % in the plant); each test below looks at one aspect of that run.
+
+The run: a first goal; then 10 s of goals at 1 kHz, six in ten malformed (names that are
+not the outputs, NaN, inf, ragged, empty, times not increasing), the others valid moves
+(each a little different); 2 s into the flood the plant is killed (SIGKILL) and 1 s later
+started again where the machine is; after the flood a hoisting goal, and while it runs a
+drop faster than gravity (the rope would go slack)."""
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import signal
+import time
+
+import numpy as np
+import pytest
+
+from reliability_support import (MALFORMED, read_loop_bag, start_helper, tracking_error,
+                                 wait_for_text)
+from ul_inverse.core.models import get_model
+from ul_inverse.core.solver import Problem
+from ul_inverse.loop import Loop, ros_args
+
+pytestmark = pytest.mark.ros
+
+SYSTEM = 'overhead_crane'
+FIRST = (1.0, 0.5, -2.5)        # the first goal, and where the restarted plant starts
+HOIST = (1.0, 0.5, -1.5)        # after the flood
+DROP = (1.0, 0.5, -4.0)         # 2.5 m down in 0.5 s: faster than g
+KINDS = ['valid', 'wrong_names', 'nan', 'valid', 'ragged', 'empty', 'valid', 'unsorted',
+         'inf', 'valid']
+RATE, FLOOD_S = 1000.0, 10.0
+START = 60.0                    # s, generous for start-up on a loaded machine
+
+
+def goal_args(to, duration) -> list[str]:
+    return ['goal', SYSTEM, '--to', *[repr(x) for x in to], '--duration', repr(duration),
+            '--wait', '--linger', '0', '--timeout', '30']
+
+
+@pytest.fixture(scope='module')
+def run(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp('flood')
+    t: dict[str, float] = {}
+    with Loop(tmp / 'logs') as loop:
+        loop.start('recorder', ['record', '-o', str(tmp / 'run.mcap')])
+        loop.start('feedforward', ['feedforward', *ros_args({'system': SYSTEM})])
+        loop.start('plant', ['plant', *ros_args({'system': SYSTEM, 'm': 110.0})])
+        for name, text in (('feedforward', 'holding'), ('plant', 'start at outputs'),
+                           ('recorder', 'recording /control ')):
+            assert loop.wait_for_log(name, text, START), loop.tail(name)
+        loop.start('goal', goal_args(FIRST, 3.0))
+        assert loop.wait('goal', START) == 0, loop.tail('goal')
+        spec = {'rate': RATE, 'duration': FLOOD_S, 'names': ['x', 'y', 'z'],
+                'target': list(FIRST), 'goal_duration': 3.0, 'kinds': KINDS,
+                'out': str(tmp / 'flood.json')}
+        flood = start_helper('flood', spec, loop.env, tmp / 'flood.log')
+        try:
+            assert wait_for_text(tmp / 'flood.log', 'matched', START)
+            t['flood'] = time.time()
+            time.sleep(2.0)
+            os.kill(loop.procs['plant'].pid, signal.SIGKILL)
+            t['kill'] = time.time()
+            time.sleep(1.0)
+            loop.start('plant2', ['plant', *ros_args({'system': SYSTEM, 'm': 110.0,
+                                                      'start_outputs': list(FIRST)})])
+            t['restart'] = time.time()
+            assert flood.wait(FLOOD_S + 30) == 0, (tmp / 'flood.log').read_text()
+        finally:
+            if flood.poll() is None:
+                flood.kill()
+        t['flood_end'] = json.loads((tmp / 'flood.json').read_text())['wall'][1]
+        assert loop.wait_for_log('plant2', 'start at outputs', START), loop.tail('plant2')
+        time.sleep(max(0.0, t['flood_end'] + 2.5 - time.time()))   # (statuses to look at)
+        t['hoist'] = time.time()
+        loop.start('hoist', goal_args(HOIST, 3.0))
+        assert loop.wait('hoist', START) == 0, loop.tail('hoist')
+        time.sleep(0.5)
+        t['drop'] = time.time()
+        loop.start('drop', goal_args(DROP, 0.5))
+        drop_rc = loop.wait('drop', START)
+        time.sleep(4.0)
+        t['end'] = time.time()
+        loop.stop('plant2')
+        loop.stop('feedforward')
+        loop.stop('recorder', grace=15.0)
+        logs = {name: loop.tail(name, 60) for name in loop.procs}
+    return {'t': t, 'bag': read_loop_bag(tmp / 'run.mcap'), 'logs': logs, 'drop_rc': drop_rc,
+            'flood': json.loads((tmp / 'flood.json').read_text()),
+            'problem': Problem(get_model(SYSTEM))}
+
+
+def statuses_between(run, a: float, b: float) -> list[dict]:
+    return [v for t, v, _ in run['bag']['status'] if a <= t < b]
+
+
+def test_control_keeps_coming_through_the_flood(run):
+    t = run['t']
+    times = np.array([lt for lt, _, _ in run['bag']['/control']])
+    during = times[(times >= t['flood']) & (times < t['flood_end'])]
+    gap, rate = np.max(np.diff(during)), len(during) / (t['flood_end'] - t['flood'])
+    print(f'flood of {run["flood"]["rate"]:.0f} goals/s for {FLOOD_S:g} s: control at '
+          f'{rate:.0f} Hz (200 asked), longest gap {1e3 * gap:.0f} ms')
+    assert rate > 50 and gap < 1.0, (rate, gap)     # (the machine may be shared)
+
+
+def test_the_status_accounts_for_every_goal_it_received(run):
+    last = run['bag']['status'][-1][1]
+    n = {k: int(last[k]) for k in ('goals_received', 'goals_accepted', 'goals_refused',
+                                   'goals_superseded', 'goals_waiting',
+                                   'goals_refused_on_arrival')}
+    sent = run['flood']['sent']
+    malformed = sum(sent[k] for k in MALFORMED)
+    print(f'sent {run["flood"]["total"]} (+3 goal commands), received {n["goals_received"]}: '
+          f'accepted {n["goals_accepted"]}, refused {n["goals_refused"]} '
+          f'({n["goals_refused_on_arrival"]} on arrival of {malformed} malformed sent), '
+          f'superseded {n["goals_superseded"]}, waiting {n["goals_waiting"]}')
+    assert n['goals_received'] == (n['goals_accepted'] + n['goals_refused']
+                                   + n['goals_superseded'] + n['goals_waiting'])
+    assert n['goals_waiting'] == 0
+    assert 0.1 * malformed < n['goals_refused_on_arrival'] <= malformed
+    assert n['goals_received'] <= run['flood']['total'] + 3
+    assert n['goals_accepted'] >= 3          # the first, flood goals, the hoist
+
+
+def test_no_goal_of_the_flood_is_left_over_a_second_after_it(run):
+    t = run['t']
+    settled = statuses_between(run, t['flood_end'] + 1.0, t['hoist'])
+    assert settled, 'no status between the flood and the next goal'
+    counts = {(s['goals_received'], s['goals_accepted'], s['goals_waiting']) for s in settled}
+    assert len(counts) == 1 and settled[-1]['goals_waiting'] == '0', counts
+    taken = [lt for lt, v, _ in run['bag']['status']
+             if lt < t['hoist'] and v['goals_received'] == settled[-1]['goals_received']]
+    print(f'the last goal of the flood was taken {taken[0] - t["flood_end"]:+.2f} s after it')
+
+
+def test_nothing_non_finite_is_published(run):
+    bag = run['bag']
+    for topic, field_ in (('/control', 'effort'), ('/predicted_state', 'position')):
+        values = np.array([np.asarray(getattr(m, field_)) for _, _, m in bag[topic]])
+        assert np.all(np.isfinite(values)), topic
+    for _, _, plan in bag['/plan']:
+        assert all(np.all(np.isfinite(p.positions)) for p in plan.points)
+
+
+def test_a_restarted_plant_picks_up_the_plan_and_tracks_it(run):
+    t = run['t']
+    recv, err = tracking_error(run['bag'], run['problem'])
+    after = recv >= t['restart']
+    first = recv[after][0]
+    window = after & (recv < t['hoist'])
+    print(f'plant killed {t["restart"] - t["kill"]:.1f} s; the new one published '
+          f'{first - t["restart"]:.1f} s after its start (process start-up); tracking '
+          f'after it: RMS {1e3 * np.sqrt(np.mean(err[window] ** 2)):.1f} mm, max '
+          f'{1e3 * err[window].max():.1f} mm')
+    assert np.sqrt(np.mean(err[window] ** 2)) < 0.01 and err[window].max() < 0.05
+    before = (recv > t['flood']) & (recv < t['kill'])
+    assert err[before].max() < 0.05
+
+
+def test_a_drop_faster_than_gravity_is_refused_and_the_hoist_carried_out(run):
+    t = run['t']
+    assert run['drop_rc'] == 1, run['logs']['drop']
+    assert re.search(r'refused: the solver cannot follow it: (infeasible|failed) at t=',
+                     run['logs']['drop']), run['logs']['drop']
+    _, _, last = run['bag']['/predicted_state'][-1]
+    planned = run['problem'].Phi(np.asarray(last.position))
+    assert np.allclose(planned, HOIST, atol=1e-3), planned
+    _, _, y = run['bag']['/outputs'][-1]
+    recv, err = tracking_error(run['bag'], run['problem'])
+    late = recv >= t['drop']
+    print(f'drop refused; tracking from then on: max {1e3 * err[late].max():.1f} mm, the '
+          f'payload ends at {np.round(np.asarray(y.position), 4).tolist()}')
+    assert err[late].max() < 0.05
+    assert np.allclose(np.asarray(y.position), HOIST, atol=0.02)
+
+
+def test_the_recorder_took_the_flood_too(run):
+    """The goal commands' latched goals came first; the flood's volatile sender did not
+    match the recorder's first subscription, so it subscribed again (nodes/recorder.py)."""
+    got = run['bag']['counts'].get('/desired_outputs', 0)
+    print(f'recorder: {got} desired_outputs of {run["flood"]["total"] + 3} sent')
+    assert got >= 0.9 * run['flood']['total']

@@ -1,0 +1,133 @@
+"""The recorder under stress, as real processes over DDS (each test in a domain of its own).
+
+Already shown elsewhere, so not repeated here: SIGINT and SIGTERM after a burst (every
+message in the bag: ``test_bag_ros.py``), ``recover`` after SIGKILL (all but at most the
+last second: ``test_bag_ros.py``, ``test_bag_recover.py``), a full disk (one line, the bag
+kept: ``test_bag_ros.py``, ``test_bag_writer.py``), never overwriting (``test_bag_ros.py``,
+``test_bag_writer.py``, ``test_bag_recover.py``). Here: a stop signal while messages are
+still coming, simulated time with the clock standing still, a sender that joins a topic
+already recorded, and one whose QoS the recorder's subscription did not accept."""
+from __future__ import annotations
+
+import os
+import signal
+import time
+from pathlib import Path
+
+import pytest
+
+from reliability_support import recorded, sent, start_cli, start_helper, wait_for_text
+from ul_inverse.loop import reserve_domain_id
+
+pytestmark = pytest.mark.ros
+
+START = 30.0        # s: generous, for process start-up on a loaded machine
+
+
+@pytest.fixture
+def domain(tmp_path):
+    """(env of a private domain, the processes started: stopped at the end by pid)."""
+    domain_id, lock = reserve_domain_id()
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), PYTHONUNBUFFERED='1')
+    for key in ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE',
+                'ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_LOCALHOST_ONLY'):
+        env.pop(key, None)          # the nodes' own defaults (nodes/common.py) apply
+    started: list = []
+    yield env, started
+    for proc in started:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    lock.close()
+
+
+def record(domain, tmp_path: Path, *args: str) -> tuple:
+    env, started = domain
+    bag, log = tmp_path / 'run.mcap', tmp_path / 'recorder.log'
+    proc = start_cli(['record', '-o', str(bag), *args], env, log)
+    started.append(proc)
+    assert wait_for_text(log, str(bag), START), log.read_text()
+    return proc, bag, log
+
+
+def publisher(domain, tmp_path: Path, tag: str, **spec):
+    env, started = domain
+    spec = {'topic': 'control', 'tag': tag, 'durability': 'volatile', 'period': 0.001,
+            'log': str(tmp_path / f'{tag}.sent'), **spec}
+    proc = start_helper('publish', spec, env, tmp_path / f'{tag}.log')
+    started.append(proc)
+    return proc, Path(spec['log'])
+
+
+def wait_for_lines(path: Path, n: int, timeout: float = START) -> None:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if path.exists() and path.read_text().count('\n') >= n:
+            return
+        time.sleep(0.02)
+    raise AssertionError(f'{path}: fewer than {n} lines after {timeout:g} s')
+
+
+@pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM])
+def test_a_stop_signal_mid_stream_loses_nothing_published_before_it(domain, tmp_path,
+                                                                    signum):
+    rec, bag, log = record(domain, tmp_path, 'control')
+    pub, sent_log = publisher(domain, tmp_path, 'a', count=6000, wait=START)
+    wait_for_lines(sent_log, 1500)                  # 1.5 s into a 1 kHz stream
+    signalled = time.time_ns()
+    os.kill(rec.pid, signum)
+    assert rec.wait(20) == 0, log.read_text()
+    before = [i for i, t in sent(sent_log) if t < signalled]
+    numbers = recorded(bag, '/control')['a']
+    print(f'{signal.Signals(signum).name} at message {len(before)}: {len(numbers)} in the '
+          f'bag, {len(numbers) - len(before)} of them sent after the signal')
+    assert numbers == list(range(len(numbers)))     # in order, no gap, no duplicate
+    assert len(numbers) >= len(before) > 1000
+
+
+def test_under_sim_time_topics_are_found_while_the_clock_stands_still(domain, tmp_path):
+    rec, bag, log = record(domain, tmp_path, 'control', '--ros-args', '-p',
+                           'use_sim_time:=true')
+    pub, sent_log = publisher(domain, tmp_path, 'a', count=300, period=0.002, wait=START)
+    assert pub.wait(START + 10) == 0, (tmp_path / 'a.log').read_text()
+    os.kill(rec.pid, signal.SIGINT)
+    assert rec.wait(20) == 0, log.read_text()
+    assert recorded(bag, '/control')['a'] == list(range(300))
+
+
+def test_a_volatile_sender_after_a_latched_one_is_recorded_and_nothing_twice(domain,
+                                                                           tmp_path):
+    rec, bag, log = record(domain, tmp_path, 'desired_outputs', 'control')
+    latched, _ = publisher(domain, tmp_path, 'latched', durability='transient_local',
+                           count=3, period=0.01, wait=START, hold=60.0)
+    assert wait_for_text(tmp_path / 'latched.log', 'published', START)
+    volatile, _ = publisher(domain, tmp_path, 'volatile', count=500, period=0.002,
+                            wait=START)
+    assert volatile.wait(START + 10) == 0, (tmp_path / 'volatile.log').read_text()
+    os.kill(rec.pid, signal.SIGINT)
+    assert rec.wait(20) == 0, log.read_text()
+    got = recorded(bag, '/control')
+    assert got['volatile'] == list(range(500))
+    assert got['latched'] == [0, 1, 2]
+    assert 'subscribed again' in log.read_text()
+
+
+def test_a_sender_joining_a_recorded_topic_is_recorded_within_seconds(domain, tmp_path):
+    """The sender publishes at once, without waiting for the recorder to see it: what is
+    lost is what it sent before discovery matched the two (the discovery profile that
+    nodes/common.py sets by default keeps that short)."""
+    rec, bag, log = record(domain, tmp_path, 'control')
+    first, _ = publisher(domain, tmp_path, 'first', count=800, period=0.01, wait=START)
+    assert wait_for_text(log, 'recording /control', START), log.read_text()
+    time.sleep(1.0)
+    joining, sent_log = publisher(domain, tmp_path, 'joining', count=3000, period=0.001)
+    assert joining.wait(START + 10) == 0, (tmp_path / 'joining.log').read_text()
+    os.kill(rec.pid, signal.SIGINT)
+    assert rec.wait(20) == 0, log.read_text()
+    numbers = recorded(bag, '/control')['joining']
+    times = dict(sent(sent_log))
+    lost_s = (times[numbers[0]] - times[0]) / 1e9
+    print(f'joining sender: the first {numbers[0]} messages ({lost_s:.2f} s) before the '
+          'recorder matched it, all the rest recorded')
+    assert numbers == list(range(numbers[0], 3000))
+    assert lost_s < 2.5
