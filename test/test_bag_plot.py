@@ -41,8 +41,8 @@ def test_collect_reads_actual_outputs_inputs_and_states(tmp_path):
 
 def test_plot_bag_writes_a_png_beside_the_bag(tmp_path):
     out = plot_bag(live_bag(tmp_path / 'a.mcap'))
-    assert out == str(tmp_path / 'a.png')
-    assert (tmp_path / 'a.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    assert out == str(tmp_path / 'a.plot.png')        # not over the demo's a.png
+    assert (tmp_path / 'a.plot.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
 
 
 def test_plot_bag_plots_a_solve_result(tmp_path):

@@ -226,7 +226,8 @@ def _t0(series: Iterable[Series]) -> int:
 
 
 def plot_bag(bag: str | os.PathLike, out: str | os.PathLike | None = None) -> str:
-    """Write the PNG for ``bag`` (default: the bag's name with .png); returns its path."""
+    """Write the PNG for ``bag`` (default: <bag>.plot.png, beside the demo's own <bag>.png,
+    never over an existing file unless ``out`` names it); returns its path."""
     with BagReader(bag) as reader:
         series = collect(reader)
     if not any(series[k] for k in ('actual', 'desired', 'feedforward', 'applied', 'state',
@@ -237,7 +238,7 @@ def plot_bag(bag: str | os.PathLike, out: str | os.PathLike | None = None) -> st
     if not series['desired'] and series['plan']:
         series['desired'] = Series({k: v for k, v in series['plan'].data.items()
                                     if k in output_names})
-    target = Path(out) if out is not None else Path(bag).with_suffix('.png')
+    target = Path(out) if out is not None else Path(bag).with_suffix('.plot.png')
     _draw(target, series, title=Path(bag).name)
     return str(target)
 
