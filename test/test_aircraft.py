@@ -16,7 +16,7 @@ from ul_inverse.core.files import read_params, read_trajectory
 from ul_inverse.core.model import ModelError
 from ul_inverse.core.models import get_model
 from ul_inverse.core.solver import Options, Problem, solve, steady_state
-from ul_inverse.core.trajectory import Sampled
+from ul_inverse.core.sampled import Sampled
 from ul_inverse.paths import config_dir
 
 G = 9.81

@@ -18,7 +18,8 @@ from ul_inverse.core.analysis import analyze_states
 from ul_inverse.core.models import get_model
 from ul_inverse.core.projection import solve_projection
 from ul_inverse.core.solver import Options, Problem, solve
-from ul_inverse.core.trajectory import Hold, Piecewise, RestToRest, Sampled
+from ul_inverse.core.sampled import Sampled
+from ul_inverse.core.trajectory import Hold, Piecewise, RestToRest
 
 G = 9.81
 CLI = os.path.join(VENV_BIN, 'ul-inverse')

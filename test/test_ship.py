@@ -17,7 +17,7 @@ from ul_inverse.core.analysis import analyze_states
 from ul_inverse.core.files import read_params, read_trajectory
 from ul_inverse.core.models import get_model
 from ul_inverse.core.solver import Options, Problem, solve, steady_state
-from ul_inverse.core.trajectory import Sampled
+from ul_inverse.core.sampled import Sampled
 from ul_inverse.paths import config_dir
 
 CLI = os.path.join(VENV_BIN, 'ul-inverse')

@@ -56,21 +56,20 @@ def cmd_analyze(args) -> int:
     model, problem = load_problem(args.system, args.params)
     example = example_trajectory(example_name(model))
     traj_path = args.trajectory or (str(example) if example else None)
+    extra_notes = []
     if traj_path:
         traj = _trajectory(model, traj_path)
         result = solve(problem, traj, Options(dt=args.dt, method='euler'))
         if len(result.t) < 2:
             raise CliError(f'analyze: could not solve along {traj_path}: {result.message}', 1)
         q, v, u = result.q, result.v, result.u
+        structure = analyze_states(problem, q, v, u, name=args.system, t=result.t,
+                                   where=f'along {traj_path}')
     else:
-        from .core.solver import steady_state
-        import numpy as np
-        y0 = (np.asarray(model.rest_outputs) if model.rest_outputs is not None
-              else problem.Phi(problem.nominal(np.zeros(model.m))))
-        qe, ve, ue = steady_state(problem, y0, np.zeros(model.m))
-        q, v, u = qe[None], ve[None], ue[None]
-    structure = analyze_states(problem, q, v, u, name=args.system)
+        q, v, u, where, extra_notes = _rest_to_analyze(model, problem)
+        structure = analyze_states(problem, q, v, u, name=args.system, where=where)
     doc = structure.as_json()
+    doc['notes'] = extra_notes + doc['notes']
     doc['trajectory'] = traj_path or 'static equilibrium'
     if traj_path and not result.success:   # e.g. internal dynamics running into a limit
         doc['notes'].append(f'the solve along the trajectory stopped ({result.message}); '
@@ -83,6 +82,41 @@ def cmd_analyze(args) -> int:
         print(f'{PROG}: {msg}', file=sys.stderr)
         return 1
     return 0
+
+
+def _rest_to_analyze(model, problem):
+    """The state analyze looks at without a trajectory: the static equilibrium at the
+    model's ``start`` (rest_outputs), else at the outputs of its nominal configuration (where
+    the nodes start by default). (q, v, u) as rows, what the state is, and notes. The
+    structure itself comes from generic states as well (analysis.generic_structure), so a
+    degenerate rest (a rope of length 0) is reported as such, not as a structure outside the
+    method's class."""
+    import numpy as np
+    from .core.analysis import fmt
+    from .core.solver import steady_state
+    m = model.m
+    if model.rest_outputs is not None:
+        y0 = np.asarray(model.rest_outputs, dtype=float)
+        what = 'the rest at start'
+        notes = []
+    else:
+        y0 = problem.Phi(problem.nominal(np.zeros(m)))
+        what = 'the nominal rest'
+        notes = ['no trajectory and no start in the model: analyzed at the static equilibrium '
+                 'at the outputs of its nominal configuration and at generic states (give the '
+                 'model a start, a rest position, or analyze --trajectory FILE)']
+    outs = ', '.join(f'{o} = {fmt(x)}' for o, x in zip(model.output_names, y0))
+    where = f'{what} ({outs})'
+    try:
+        qe, ve, ue = steady_state(problem, y0, np.zeros(m))
+        if not (np.all(np.isfinite(qe)) and np.all(np.isfinite(ue))):
+            raise ValueError('not finite')
+    except (np.linalg.LinAlgError, ValueError, FloatingPointError):
+        qe, ve, ue = problem.nominal(y0), np.zeros(model.n), np.zeros(m)
+        where = f'the nominal configuration for {outs}'
+        notes.append(f'no static equilibrium found at {outs}: analyzed at the nominal '
+                     'configuration (v = 0, u = 0) and at generic states')
+    return qe[None], ve[None], ue[None], where, notes
 
 
 def cmd_solve(args) -> int:

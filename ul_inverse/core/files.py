@@ -16,7 +16,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import yaml
 
-from .trajectory import Sampled
+from .sampled import Sampled
 
 MAX_FILE_BYTES = 256 * 1024 * 1024
 

@@ -50,6 +50,7 @@ RUN_IN = 0.1            # s, length of the run-in for a start that is not at res
 RUN_IN_MIN_STEPS = 30   # the run-in has at least this many steps
 RUN_IN_REST_STEPS = 10  # run-in steps for a motion that leaves rest at t0
 STEADY_INPUT_WEIGHT = 1e-9   # steady_state: weight of u in the regularization (q, v: 1)
+STEADY_REG = 1e-6       # steady_state: weight of the pull towards the nominal guess
 
 
 class SolveError(ValueError):
@@ -279,10 +280,19 @@ def violated_margin(problem: Problem, z: np.ndarray):
 # --- consistent start -------------------------------------------------------------------
 
 def is_at_rest(traj: Trajectory, t0: float, upto: int = MAX_ORDER) -> bool:
-    """Derivatives 1..upto vanish at t0 (upto = 4: state and input are the equilibrium)."""
+    """Derivatives 1..upto vanish at t0 (upto = 4: state and input are the equilibrium).
+    A trajectory that knows its own rest (samples: at rest within their rounding, see
+    ``Sampled.at_rest``) answers for the orders up to 4; beyond, its ``jet`` is used."""
     d = derivatives_at(traj, t0, upto)
     scale = 1.0 + np.max(np.abs(d[0]))
-    return bool(np.all(np.abs(d[1:]) <= REST_TOL * scale))
+    at_rest = getattr(traj, 'at_rest', None)
+    if at_rest is not None:
+        if not at_rest(t0):
+            return False
+        d = d[5:]
+    else:
+        d = d[1:]
+    return bool(np.all(np.abs(d) <= REST_TOL * scale))
 
 
 def steady_state(problem: Problem, y: np.ndarray, yd: np.ndarray, *,
@@ -293,52 +303,85 @@ def steady_state(problem: Problem, y: np.ndarray, yd: np.ndarray, *,
     At rest (yd = 0) this is the static equilibrium, solved exactly; in motion it is the
     quasi-steady state that starts the run-in (the run-in removes what is left).
     ``direction``: where a motion from rest will go (the first nonzero derivative of gamma),
-    for models whose equilibrium is not unique (a ship at rest may head anywhere)."""
-    model, sym = problem.model, problem.sym
-    n, m = model.n, model.m
+    for models whose equilibrium is not unique (a ship at rest may head anywhere).
+    Least squares with the exact Jacobian (CasADi), regularized towards the model's nominal
+    guess; angles (coordinates the model is 2 pi-periodic in) come out nearest the model's
+    nominal (0 where it has none)."""
+    n, m = problem.model.n, problem.model.m
+    y, yd = np.asarray(y, dtype=float), np.asarray(yd, dtype=float)
     hint = yd if np.any(yd) or direction is None else direction
-    q0 = problem.nominal(y, hint) if guess_q is None else guess_q
-    C0 = problem.C(q0)
-    v0 = np.linalg.lstsq(C0, yd, rcond=None)[0] if np.any(yd) else np.zeros(n)
-    x0 = np.concatenate([q0, v0, np.zeros(m)])
-    reg = 1e-6
-    # u is not pulled towards 0: Q = 0 fixes it once q, v are chosen, and a pull on u
-    # would trade the inputs against the free motions (ship: drift and yaw rate for less
-    # thrust; aircraft: pitch rate for less thrust), starting the run-in far from trim
-    weight = np.concatenate([np.ones(2 * n), np.full(m, STEADY_INPUT_WEIGHT)])
+    nominal = problem.nominal(y, hint)
+    q0 = nominal if guess_q is None else np.asarray(guess_q, dtype=float)
     fixed_v = not np.any(yd)
-    p = problem.p
-    turning = None if sym.identity_A else _steady_rates(sym)
-
-    def unpack(x):
-        return x[:n], (np.zeros(n) if fixed_v else x[n:2 * n]), x[2 * n:]
+    v0 = np.zeros(n) if fixed_v else np.linalg.lstsq(problem.C(q0), yd, rcond=None)[0]
+    f = _steady_function(problem.sym, moving=not fixed_v)
+    x0 = np.concatenate([q0, np.zeros(m)] if fixed_v else [q0, v0, np.zeros(m)])
+    target = np.concatenate([y, yd])
 
     def resid(x):
-        q, v, u = unpack(x)
-        r = [problem.Phi(q) - y, problem.Q(q, v, u)]
-        if not fixed_v:
-            r.append(problem.C(q) @ v - yd)
-            if turning is not None:
-                r.append(numeric(turning, q, v, p).ravel())
-        r.append(reg * weight * (x - x0))
-        return np.concatenate(r)
+        return f(x, x0, target, problem.p)[0].full().ravel()
 
-    sol = least_squares(resid, x0, method='lm', xtol=1e-15, ftol=1e-15, gtol=1e-15,
-                        max_nfev=2000)
-    q, v, u = unpack(sol.x)
+    def jac(x):
+        return f(x, x0, target, problem.p)[1].full()
+
+    sol = least_squares(resid, x0, jac=jac, method='lm', xtol=1e-15, ftol=1e-15, gtol=1e-15,
+                        max_nfev=200)
+    x = sol.x if np.all(np.isfinite(sol.x)) else x0
+    q = x[:n]
+    v = np.zeros(n) if fixed_v else x[n:2 * n]
+    u = x[n:n + m] if fixed_v else x[2 * n:]
     if fixed_v:
         q, u = _polish_equilibrium(problem, y, q, u)
-    return q, v, u
+    return wrap_angles(problem, q, nominal), v, u
+
+
+def wrap_angles(problem: Problem, q: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """q with its angles (coordinates the model is 2 pi-periodic in) moved by whole turns
+    to lie within pi of ``reference`` (the nominal guess; 0 where there is none)."""
+    q = np.array(q, dtype=float)
+    for i in problem.sym.periodic:
+        q[i] = reference[i] + math.remainder(q[i] - reference[i], 2 * math.pi)
+    return q
+
+
+_STEADY: dict[tuple[int, bool], Any] = {}
+
+
+def _steady_function(sym: Symbolic, *, moving: bool):
+    """(x, x0, [y; yd], p) -> (residual, Jacobian) of the steady-state least squares:
+    Phi(q) - y, Q(q, v, u), at motion also C v - yd and the steady rates, and the
+    regularization towards x0 (weight 1e-6; u hardly pulled: Q = 0 fixes it once q, v are
+    chosen, and a pull on u would trade the inputs against the free motions)."""
+    key = (id(sym), moving)
+    if key in _STEADY:
+        return _STEADY[key][1]
+    import casadi as ca
+    s, n, m = sym.s, sym.model.n, sym.model.m
+    v = s.v if moving else ca.SX.zeros(n)
+    x = ca.vertcat(s.q, s.v, s.u) if moving else ca.vertcat(s.q, s.u)
+    x0 = ca.SX.sym('x0', x.numel())
+    target = ca.SX.sym('target', 2 * m)
+    Q = ca.substitute(sym.Q, s.v, v)
+    parts = [sym.Phi - target[:m], Q]
+    weight = [1.0] * n + ([1.0] * n if moving else []) + [STEADY_INPUT_WEIGHT] * m
+    if moving:
+        parts.append(ca.mtimes(sym.C, s.v) - target[m:])
+        if not sym.identity_A:
+            parts.append(_steady_rates(sym))
+    parts.append(STEADY_REG * ca.DM(weight) * (x - x0))
+    res = ca.vertcat(*parts)
+    f = ca.Function('steady', [x, x0, target, sym.pvec], [res, ca.densify(ca.jacobian(res, x))])
+    _STEADY[key] = (sym, f)
+    return f
 
 
 def _steady_rates(sym: Symbolic):
-    """(q, v, p) -> q'' = d(A v)/dq A v at v' = 0. For q' = A(q) v with A != I (ship,
+    """q'' = d(A v)/dq A v at v' = 0 (SX in q, v). For q' = A(q) v with A != I (ship,
     aircraft) Q = 0 alone leaves steady turns with the outputs momentarily straight (a
     family); the steady motion is the one with q' constant: rates of the free angles 0."""
     import casadi as ca
-    s = sym.s
-    qdot = ca.mtimes(sym.A, s.v)
-    return ca.Function('qdd', [s.q, s.v, sym.pvec], [ca.mtimes(ca.jacobian(qdot, s.q), qdot)])
+    qdot = ca.mtimes(sym.A, sym.s.v)
+    return ca.mtimes(ca.jacobian(qdot, sym.s.q), qdot)
 
 
 def consistent_point(problem: Problem, d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -399,12 +442,8 @@ def _derivative_array(sym: Symbolic):
 
 def _polish_equilibrium(problem: Problem, y, q, u, iters: int = 20):
     """Newton on the square system Q(q, 0, u) = 0, Phi(q) = y (removes the regularization)."""
-    import casadi as ca
     sym, n = problem.sym, problem.model.n
-    s = sym.s
-    x = ca.vertcat(s.q, s.u)
-    F = ca.vertcat(ca.substitute(sym.Q, s.v, ca.DM.zeros(n)), sym.Phi)
-    f = ca.Function('eq', [x, sym.pvec], [F, ca.jacobian(F, x)])
+    f = _equilibrium_function(sym)
     xk = np.concatenate([q, u])
     for _ in range(iters):
         r, J = (np.array(a.full()) for a in f(xk, problem.p))
@@ -417,6 +456,20 @@ def _polish_equilibrium(problem: Problem, y, q, u, iters: int = 20):
         if np.max(np.abs(dx)) < 1e-14 * (1 + np.max(np.abs(xk))):
             break
     return xk[:n], xk[n:]
+
+
+_EQUILIBRIUM: dict[int, Any] = {}
+
+
+def _equilibrium_function(sym: Symbolic):
+    key = id(sym)
+    if key not in _EQUILIBRIUM:
+        import casadi as ca
+        s, n = sym.s, sym.model.n
+        x = ca.vertcat(s.q, s.u)
+        F = ca.vertcat(ca.substitute(sym.Q, s.v, ca.DM.zeros(n)), sym.Phi)
+        _EQUILIBRIUM[key] = (sym, ca.Function('eq', [x, sym.pvec], [F, ca.jacobian(F, x)]))
+    return _EQUILIBRIUM[key][1]
 
 
 def rest_state(problem: Problem, options: Options, t0: float, q, u) -> State:
@@ -495,7 +548,13 @@ def consistent_start(problem: Problem, traj: Trajectory, options: Options,
         raise StartError(f'no consistent start at t={t0:.6g} s: the run-in '
                          f'{stepper.message.split(":", 1)[-1].strip()}')
     stepper.state.t = t0
-    return Start(state=stepper.state, z0=z[-1].copy(), at_rest=False, run_in=stepper)
+    z0 = z[-1].copy()
+    if leaves_rest:
+        # state and input at t0 are the equilibrium exactly (derivatives 1..4 vanish); the
+        # run-in only gives BDF the smooth history through t0
+        q, _, u = steady_state(problem, d[0], np.zeros_like(d[0]), direction=direction)
+        z0 = rest_state(problem, options, t0, q, u).zp[0].copy()
+    return Start(state=stepper.state, z0=z0, at_rest=False, run_in=stepper)
 
 
 class StartError(RuntimeError):

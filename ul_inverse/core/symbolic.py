@@ -32,6 +32,9 @@ import numpy as np
 
 from .model import Model, ModelError
 
+PERIODIC_SEED = 20080101   # random states of the periodicity test (fixed: reproducible)
+PERIODIC_TOL = 1e-9        # relative change below this: unchanged by a whole turn
+
 
 @dataclass(frozen=True)
 class Layout:
@@ -98,6 +101,36 @@ class Symbolic:
                 if not ca.depends_on(expr[i], s.q):
                     raise ModelError(f'{model.name}: output {model.output_names[i]!r} '
                                      'depends on no coordinate')
+
+    @cached_property
+    def periodic(self) -> tuple[int, ...]:
+        """Coordinates the equations are 2 pi-periodic in (angles): M, Q, Phi and A are
+        unchanged when one of them turns by 2 pi, at random states (default parameters)."""
+        model, s = self.model, self.s
+        f = ca.Function('all', [s.q, s.v, s.u, self.pvec],
+                        [ca.vertcat(ca.vec(self.M), self.Q, self.Phi, ca.vec(self.A))])
+        try:
+            p = model.parameter_vector(model.parameter_values())
+        except ModelError:
+            return ()
+        rng = np.random.default_rng(PERIODIC_SEED)
+        states = [(rng.uniform(-1, 1, model.n) + 0.5, rng.uniform(-1, 1, model.n),
+                   rng.uniform(-1, 1, model.m)) for _ in range(3)]
+        found = []
+        for i in range(model.n):
+            turn = np.zeros(model.n)
+            turn[i] = 2 * np.pi
+            same = True
+            for q, v, u in states:
+                a = np.asarray(f(q, v, u, p)).ravel()
+                b = np.asarray(f(q + turn, v, u, p)).ravel()
+                if not (np.all(np.isfinite(a)) and
+                        np.max(np.abs(a - b)) <= PERIODIC_TOL * (1.0 + np.max(np.abs(a)))):
+                    same = False
+                    break
+            if same:
+                found.append(i)
+        return tuple(found)
 
     # --- numeric functions -------------------------------------------------------------
     @cached_property

@@ -4,8 +4,8 @@ Every trajectory answers ``derivative(t, order)`` for order 0..8 (arrays (len(t)
 solver uses gamma and gamma''; the consistent start and the joins match up to gamma^(8),
 because a BDF-k step needs u (which depends on gamma^(4)) to be C^k where it starts.
 
-* ``Sampled``: through samples; with velocities and accelerations a degree-9 Hermite per
-  interval that matches them and is C4 at the samples, else a quintic B-spline (C4).
+* ``Sampled`` (in ``sampled.py``): through samples, the smoothest C4 curve within their
+  rounding.
 * ``RestToRest``: y0 -> y1 in time T with the degree-9 polynomial whose derivatives 1..4
   vanish at both ends (smooth to the 4th derivative).
 * ``Join``: a Hermite bridge on [ta, tb] that matches derivatives 0..K of one trajectory at
@@ -13,6 +13,10 @@ because a BDF-k step needs u (which depends on gamma^(4)) to be C^k where it sta
 * ``Piecewise``: trajectories one after another in time.
 * ``Hold``, ``Steady``: constant outputs; outputs moving straight at a constant rate.
 Outside its interval a trajectory holds its end value (derivatives 0).
+
+A trajectory may also answer ``jet(t, upto)``: the derivatives 0..upto at one time that a
+Taylor continuation or a join should match, where its own high derivatives are not fit for
+that (samples: noise beyond the 4th); ``derivatives_at`` uses it.
 """
 from __future__ import annotations
 
@@ -21,7 +25,6 @@ from dataclasses import dataclass
 from typing import Protocol, Sequence
 
 import numpy as np
-from scipy.interpolate import PPoly, make_interp_spline
 
 MAX_ORDER = 8      # highest derivative any trajectory answers
 JOIN_ORDER = 8     # derivatives matched by Join at both ends
@@ -35,66 +38,13 @@ class Trajectory(Protocol):
     def derivative(self, t: np.ndarray, order: int) -> np.ndarray: ...
 
 
-def evaluate(traj: Trajectory, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    t = np.asarray(t, dtype=float)
-    return traj.derivative(t, 0), traj.derivative(t, 1), traj.derivative(t, 2)
-
-
 def derivatives_at(traj: Trajectory, t: float, upto: int = MAX_ORDER) -> np.ndarray:
-    """(upto + 1, m): gamma, gamma', ... at the single time t."""
+    """(upto + 1, m): gamma, gamma', ... at the single time t (the trajectory's ``jet``
+    where it has one)."""
+    jet = getattr(traj, 'jet', None)
+    if jet is not None:
+        return jet(float(t), upto)
     return np.vstack([traj.derivative(np.array([t]), k)[0] for k in range(upto + 1)])
-
-
-class _Poly:
-    """A vector piecewise polynomial (PPoly or BSpline) held at its ends outside [t0, t_end]."""
-
-    def __init__(self, pp, t0: float, t_end: float, m: int, degree: int):
-        self.t0, self.t_end, self.m = float(t0), float(t_end), m
-        self._derivs = [pp] + [pp.derivative(k) if k <= degree else None
-                               for k in range(1, MAX_ORDER + 1)]
-
-    def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        if self._derivs[order] is None:
-            return np.zeros((len(t), self.m))
-        tc = np.clip(t, self.t0, self.t_end)
-        out = np.asarray(self._derivs[order](tc)).reshape(len(t), self.m)
-        if order > 0:
-            out[(t < self.t0) | (t > self.t_end)] = 0.0
-        return out
-
-
-class Sampled:
-    """Desired outputs from samples (t, y [, y', y'']).
-
-    With velocities and accelerations: the C4 Hermite interpolant (``HermiteC4``) through
-    them; with velocities only: the same with y'' from a cubic spline of y'; with positions
-    only: the interpolating quintic B-spline (C4; lower degree for fewer than 6 samples)."""
-
-    def __init__(self, t: Sequence[float], y: np.ndarray, yd: np.ndarray | None = None,
-                 ydd: np.ndarray | None = None):
-        t = np.asarray(t, dtype=float)
-        y = np.asarray(y, dtype=float).reshape(len(t), -1)
-        if len(t) < 2:
-            raise ValueError('a trajectory needs at least two samples')
-        if not np.all(np.diff(t) > 0):
-            raise ValueError('trajectory times must be strictly increasing')
-        if yd is not None:
-            yd = np.reshape(np.asarray(yd, dtype=float), y.shape)
-            if ydd is None:
-                from scipy.interpolate import CubicSpline
-                ydd = CubicSpline(t, yd, axis=0)(t, 1) if len(t) > 2 else \
-                    np.repeat(((yd[1] - yd[0]) / (t[1] - t[0]))[None], 2, axis=0)
-            self._impl = HermiteC4(t, y, yd, np.reshape(np.asarray(ydd, dtype=float), y.shape))
-        else:
-            k = min(5, len(t) - 1)
-            if k % 2 == 0:
-                k -= 1    # odd degrees interpolate with symmetric end conditions
-            self._impl = _Poly(make_interp_spline(t, y, k=k), t[0], t[-1], y.shape[1], k)
-        self.t0, self.t_end, self.m = float(t[0]), float(t[-1]), y.shape[1]
-
-    def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
-        return self._impl.derivative(t, order)
 
 
 class Join:
@@ -164,36 +114,6 @@ def de_casteljau(pts: np.ndarray, tau: np.ndarray) -> np.ndarray:
     return pts[:, 0]
 
 
-class HermiteC4:
-    """Piecewise degree-9 Hermite through the given y, y', y'' and through y^(3), y^(4)
-    estimated from a cubic spline of the given y'': C4 at the samples, so that the inputs,
-    which depend on gamma^(4), stay continuous; the data are matched exactly."""
-
-    def __init__(self, t: np.ndarray, y: np.ndarray, yd: np.ndarray, ydd: np.ndarray):
-        from scipy.interpolate import CubicSpline
-        self.t = np.asarray(t, float)
-        self.t0, self.t_end, self.m = float(t[0]), float(t[-1]), y.shape[1]
-        if len(t) >= 3:
-            spline = CubicSpline(self.t, ydd, axis=0)
-            y3, y4 = spline(self.t, 1), spline(self.t, 2)
-        else:
-            y3 = np.repeat(((ydd[1] - ydd[0]) / (t[1] - t[0]))[None], 2, axis=0)
-            y4 = np.zeros_like(y3)
-        D = np.stack([y, yd, ydd, y3, y4], axis=1)          # (N, 5, m)
-        self.h = np.diff(self.t)
-        ctrl = bernstein_from_ends(D[:-1], D[1:], self.h)    # (N - 1, 10, m)
-        self._ctrl = derivative_controls(ctrl)
-
-    def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        seg = np.clip(np.searchsorted(self.t, t, side='right') - 1, 0, len(self.h) - 1)
-        tau = np.clip((t - self.t[seg]) / self.h[seg], 0.0, 1.0)
-        out = de_casteljau(self._ctrl[order][seg], tau) / self.h[seg][:, None] ** order
-        if order > 0:
-            out[(t < self.t0) | (t > self.t_end)] = 0.0
-        return out
-
-
 class RestToRest(Join):
     """y0 -> y1 in ``duration`` from t0: the degree-9 polynomial with derivatives 1..4 zero at
     both ends (126 tau^5 - 420 tau^6 + 540 tau^7 - 315 tau^8 + 70 tau^9), evaluated
@@ -246,13 +166,27 @@ class Piecewise:
         return self.pieces[0].m
 
     def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        idx = np.clip(np.searchsorted(self.starts, t, side='right') - 1, 0, len(self.pieces) - 1)
-        out = np.empty((len(t), self.m))
-        for i in np.unique(idx):
-            sel = idx == i
-            out[sel] = self.pieces[i].derivative(t[sel], order)
-        return out
+        return piecewise_derivative(self.starts, self.pieces, t, order)
+
+    def jet(self, t: float, upto: int) -> np.ndarray:
+        return derivatives_at(self.pieces[piece_index(self.starts, t)], t, upto)
+
+
+def piece_index(starts: Sequence[float], t: float) -> int:
+    """The piece in use at t: the last one that starts at or before t."""
+    return int(min(max(np.searchsorted(starts, t, side='right') - 1, 0), len(starts) - 1))
+
+
+def piecewise_derivative(starts: Sequence[float], pieces: Sequence, t: np.ndarray,
+                         order: int) -> np.ndarray:
+    """Derivatives of pieces in sequence: pieces[i] on [starts[i], starts[i+1])."""
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    idx = np.clip(np.searchsorted(starts, t, side='right') - 1, 0, len(pieces) - 1)
+    out = np.empty((len(t), pieces[0].m))
+    for i in np.unique(idx):
+        sel = idx == i
+        out[sel] = pieces[i].derivative(t[sel], order)
+    return out
 
 
 class Hold:

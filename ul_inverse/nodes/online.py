@@ -53,12 +53,9 @@ from ..core.analysis import can_rest
 from ..core.kernel import PREDICTOR_DEPTH, STATUS_MARGIN, STATUS_OK
 from ..core.solver import (DEFAULT_METHOD, METHODS, InverseStepper, Options, Problem, State,
                            consistent_start)
-from ..core.trajectory import Hold, Join, Sampled, Steady, derivatives_at
-
-try:                                    # derivatives matched by the joins (core constant)
-    from ..core.trajectory import JOIN_ORDER
-except ImportError:                     # pragma: no cover - older core
-    JOIN_ORDER = 4
+from ..core.sampled import Sampled
+from ..core.trajectory import (JOIN_ORDER, Hold, Join, Steady, derivatives_at, piece_index,
+                               piecewise_derivative)
 
 GRID_TOL = 1e-6             # fraction of dt: a time this close to a grid time is on it
 SPLICE_LEAD = 0.01          # s, default: a goal with stamp 0 is spliced this long after now
@@ -72,6 +69,7 @@ SETTLE = 0.5                # s, solved past a goal's last point when it is chec
 CHECK_HORIZON = 60.0        # s, the longest stretch solved to check one goal
 STOP_TIME = 1.0             # s, first try of the stop inserted when a window fails
 MAX_GOAL_VALUE = 1e7        # output units (and /s, /s^2): beyond this a goal value is refused
+END_REST_TOL = 1e-10        # last rates this small relative to the column's peak: at rest
 MAX_GOAL_TIME = 1e7         # s (~4 months): a longer time_from_start is refused
 
 
@@ -149,7 +147,7 @@ def check_goal(goal: Goal, output_names: Sequence[str], *, moving_end: bool = Fa
         raise GoalError(f'time_from_start must be strictly increasing (point {i}: '
                         f'{t[i]:g} s after {t[i - 1]:g} s)')
     for what in ('accelerations',) if moving_end else ('velocities', 'accelerations'):
-        if cols[what] is not None and np.any(cols[what][-1] != 0):
+        if cols[what] is not None and not _zero_within_rounding(cols[what]):
             if moving_end:
                 raise GoalError('the last point must be in steady motion (accelerations 0): '
                                 'the plan continues it at its final velocity')
@@ -161,43 +159,25 @@ def check_goal(goal: Goal, output_names: Sequence[str], *, moving_end: bool = Fa
                 start=goal.start)
 
 
+def _zero_within_rounding(column: np.ndarray) -> bool:
+    """The last row of ``column`` is 0 within what evaluating a curve leaves of it (a dense
+    goal sampled from a curve that comes to rest ends with rates like 1e-13)."""
+    scale = np.max(np.abs(column), axis=0)
+    return bool(np.all(np.abs(column[-1]) <= END_REST_TOL * scale))
+
+
 def goal_shape(goal: Goal, free_ends: bool = False) -> Any:
     """The goal's points as a trajectory on time_from_start (before any shift).
 
-    One point: held there. Positions, velocities and accelerations: the quintic Hermite
-    through them (C2). Positions and velocities: the same with accelerations from the
-    velocities. Positions only: the quintic spline through them at rest at both ends
-    (C4 inside: the same smoothness as a trajectory file without derivative columns);
-    ``free_ends`` (a vehicle): the quintic spline as ``solve`` reads a file, its ends free."""
+    One point: held there. Otherwise the samples as ``solve`` reads a trajectory file
+    (``Sampled``: the smoothest C4 curve through them within their rounding; an end whose
+    velocities and accelerations are 0 is at rest to the 4th derivative). Positions only:
+    at rest at both ends, unless ``free_ends`` (a vehicle)."""
     t, y = goal.time_from_start, goal.positions
     if len(t) == 1:
         return Hold(y[0], t0=t[0])
-    if goal.velocities is not None:
-        return Sampled(t, y, goal.velocities, goal.accelerations)
-    if free_ends:
-        return Sampled(t, y)
-    return RestSpline(t, y)
-
-
-class RestSpline:
-    """Quintic interpolating spline with first and second derivatives 0 at both ends."""
-
-    def __init__(self, t: np.ndarray, y: np.ndarray):
-        from scipy.interpolate import make_interp_spline
-        ends = [(1, np.zeros(y.shape[1])), (2, np.zeros(y.shape[1]))]
-        spline = make_interp_spline(t, y, k=5, bc_type=(ends, ends))
-        self._derivs = [spline] + [spline.derivative(k) for k in range(1, 6)]
-        self.t0, self.t_end, self.m = float(t[0]), float(t[-1]), y.shape[1]
-
-    def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        if order >= len(self._derivs):
-            return np.zeros((len(t), self.m))
-        out = np.asarray(self._derivs[order](np.clip(t, self.t0, self.t_end)))
-        out = out.reshape(len(t), self.m)
-        if order > 0:
-            out[(t < self.t0) | (t > self.t_end)] = 0.0
-        return out
+    return Sampled(t, y, goal.velocities, goal.accelerations,
+                   rest_ends=goal.velocities is None and not free_ends)
 
 
 # --- the desired outputs: pieces in time ---------------------------------------------------
@@ -210,12 +190,16 @@ class Shifted:
         self.t0, self.t_end, self.m = traj.t0 + shift, traj.t_end + shift, traj.m
 
     def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
-        t = np.asarray(t, dtype=float)
+        return self.traj.derivative(self._local(np.asarray(t, dtype=float)), order)
+
+    def jet(self, t: float, upto: int) -> np.ndarray:
+        return derivatives_at(self.traj, float(self._local(np.array([t]))[0]), upto)
+
+    def _local(self, t: np.ndarray) -> np.ndarray:
         tt = t - self.shift
         # t >= t0 must not fall before the piece's start by a rounding error (a piece
         # reports derivatives 0 before its start)
-        tt = np.where((t >= self.t0) & (tt < self.traj.t0), self.traj.t0, tt)
-        return self.traj.derivative(tt, order)
+        return np.where((t >= self.t0) & (tt < self.traj.t0), self.traj.t0, tt)
 
 
 @dataclass(frozen=True)
@@ -238,13 +222,10 @@ class Plan:
         return max(self.starts[-1], self.pieces[-1].t_end)
 
     def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        idx = np.clip(np.searchsorted(self.starts, t, side='right') - 1, 0, len(self.pieces) - 1)
-        out = np.empty((len(t), self.m))
-        for i in np.unique(idx):
-            sel = idx == i
-            out[sel] = self.pieces[i].derivative(t[sel], order)
-        return out
+        return piecewise_derivative(self.starts, self.pieces, t, order)
+
+    def jet(self, t: float, upto: int) -> np.ndarray:
+        return derivatives_at(self.pieces[piece_index(self.starts, t)], t, upto)
 
     def spliced(self, t_s: float, starts: Sequence[float], pieces: Sequence[Any]) -> 'Plan':
         """This plan until t_s, then ``pieces`` (the first starting at t_s)."""
@@ -269,6 +250,9 @@ class _OnGrid:
     def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
         k = np.round(np.asarray(t, dtype=float) / self.dt)
         return self.traj.derivative(k * self.dt, order)
+
+    def jet(self, t: float, upto: int) -> np.ndarray:
+        return derivatives_at(self.traj, round(t / self.dt) * self.dt, upto)
 
 
 # --- the planner ----------------------------------------------------------------------------

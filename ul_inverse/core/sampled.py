@@ -1,0 +1,397 @@
+"""Desired outputs from samples: the smoothest C4 curve through them within their rounding.
+
+Users give motions as samples (t_i, y_i [, y'_i [, y''_i]]) — a planner's CSV at 1 kHz, a
+JointTrajectory — and the solver needs gamma and gamma'' between them, with gamma'''' (on
+which the inputs depend) continuous and accurate. Three things make that delicate:
+
+* An interpolant that honours rounded y_i exactly has a 4th derivative off by about
+  eps |y| / h^4 (times the basis' constant, ~3000 for a degree-9 Hermite): 14 m/s^4 at
+  1 ms spacing for a crane payload at 4 m, where the motion's own peak is 0.46. The
+  samples are redundant (y'' fixes the curvature, y only the slow part), so the curve here
+  is allowed to leave each datum by a few units of its rounding where that makes it
+  smoother: node derivatives D_i = (gamma, ..., gamma'''') at the samples minimize
+
+      kappa * integral (gamma^(5))^2 dt + sum_i sum_r ((D_i,r - y_i,r) / sigma_r)^2
+
+  over the degree-9 Hermite curves through D (C4 at the samples; the optimum is C6).
+  sigma_r = eps * max |y_r| is the rounding of each column; y'' is kept exactly (its
+  rounding costs nothing); kappa = 1 / (sigma_0^2 hbar omega_c^10) puts the cut-off of the
+  smoothing at omega_c = ``SMOOTHING_RATE``: content of the motion below it is kept, the
+  rounding noise of dense samples above it is not followed. Coarse samples (spacing above
+  pi / omega_c) are interpolated to within their rounding.
+* Evaluating the curve must not lose what it keeps: every segment is held in the local
+  Taylor form p(tau) = sum_k c_k tau^k around its left sample, with c_0..c_4 the node
+  derivatives and c_5..c_9 computed from the *mismatches* of the data across the segment
+  (differences first, so that no eps |y| / h^2 enters gamma''), and evaluated by Horner.
+* Derivatives beyond the 4th are noise at dense spacing. The start of a solve and the
+  joins of goals need them (a Taylor continuation to order 8): ``jet`` gives derivatives
+  0..4 of the curve and 5..8 from a least-squares polynomial fit of the samples within
+  ``JET_SPAN`` of the time, which averages the noise out.
+
+Ends: where the given derivatives are zero within their rounding (or ``rest_ends`` for
+positions only), the curve is at rest there to the 4th derivative (it joins a hold C4);
+otherwise the derivatives that were not given are fitted one-sidedly over ``END_SPAN``.
+"""
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+from scipy.linalg import LinAlgError, solve_banded, solveh_banded
+
+EPS = np.finfo(float).eps
+SMOOTHING_RATE = 300.0   # rad/s (~50 Hz): omega_c of the smoothing within rounding
+END_SPAN = 0.1           # s, samples used to estimate an end's missing derivatives (>= 6)
+POSITIONS_END_DEGREE = 6 # degree of that fit where only positions are given
+REST_SPAN = 0.02         # s, positions alone: equal within rounding this long = at rest
+JET_SPAN = 0.1           # s, half-width of the fit behind ``jet``'s derivatives 5..8
+JET_SAMPLES = 8          # at least this many samples in that fit
+JET_DEGREE = 11          # degree of that fit
+MAX_ROUGHNESS_WEIGHT = 1e6   # cap of kappa sigma_0^2 h^-9: the cut-off never falls below
+                             # ~0.08 pi / h (dense samples), which keeps the system's condition
+MAX_ROUNDING_RATIO = 1e6    # a column's rounding is at least 1e-6 of its positions' (per
+                            # sample spacing): bounds the weights where a column is all zeros
+REST_ROUNDING = 1e3      # a derivative within this many roundings of 0 is zero (rest)
+ORDERS = 5               # node derivatives 0..4
+DEGREE = 2 * ORDERS - 1  # the Hermite segments are of degree 9
+
+# V[s, k] = k! / (k - s)!  (k = 5..9, s = 0..4): the s-th derivative of tau^k at tau = 1
+_V = np.array([[math.factorial(k) / math.factorial(k - s) for k in range(5, 10)]
+               for s in range(5)])
+_V_INV = np.linalg.inv(_V)
+# G5[j, k] = integral_0^1 (tau^j)^(5) (tau^k)^(5) dtau, j, k = 5..9
+_G5 = np.array([[(math.factorial(j) / math.factorial(j - 5)) * (math.factorial(k) /
+                 math.factorial(k - 5)) / (j + k - 9) for k in range(5, 10)]
+                for j in range(5, 10)])
+_K = _V_INV.T @ _G5 @ _V_INV    # roughness of a segment in its mismatches rho
+# FALL[j, k] = j! / (j - k)! for j >= k: the k-th derivative of tau^j is FALL[j, k] tau^(j-k)
+_FALL = np.array([[math.factorial(j) / math.factorial(j - k) if j >= k else 0.0
+                   for k in range(DEGREE + 1)] for j in range(DEGREE + 1)])
+
+
+class Sampled:
+    """Desired outputs through samples t (N,), y (N, m) and optionally y', y'' (N, m).
+
+    ``derivative(t, order)`` evaluates the curve (order 0..9; outside [t0, t_end] the end
+    value is held, derivatives 0); ``jet(t, upto)`` gives the derivatives a continuation
+    should match (see the module docstring); ``at_rest(t)`` says whether an end is at rest.
+    """
+
+    def __init__(self, t: Sequence[float], y: np.ndarray, yd: np.ndarray | None = None,
+                 ydd: np.ndarray | None = None, *, rest_ends: bool = False):
+        t = np.asarray(t, dtype=float).ravel()
+        y = np.asarray(y, dtype=float).reshape(len(t), -1)
+        if len(t) < 2:
+            raise ValueError('a trajectory needs at least two samples')
+        if not np.all(np.diff(t) > 0):
+            raise ValueError('trajectory times must be strictly increasing')
+        if ydd is not None and yd is None:
+            raise ValueError('accelerations given without velocities')
+        given = [y] + [np.reshape(np.asarray(a, dtype=float), y.shape)
+                       for a in (yd, ydd) if a is not None]
+        if not all(np.all(np.isfinite(a)) for a in given):
+            raise ValueError('trajectory samples must be finite')
+        self.t = t
+        self.h = np.diff(t)
+        self.t0, self.t_end, self.m = float(t[0]), float(t[-1]), y.shape[1]
+        self.given = len(given)                     # orders 0..given-1 are data
+        self.rounding = _rounding(given, float(np.mean(self.h)))   # (given, m)
+        self.rest = (self._end_at_rest(given, 0, rest_ends),
+                     self._end_at_rest(given, -1, rest_ends))
+        base, corr = node_derivatives(t, given, self.rounding, self.rest)
+        self.D = base + corr                                            # (N, 5, m)
+        self.c = segment_coefficients(self.h, base, corr)               # (N-1, 10, m)
+
+    def _end_at_rest(self, given: list[np.ndarray], end: int, rest_ends: bool) -> bool:
+        if len(given) == 1:
+            return rest_ends or _positions_at_rest(self.t, given[0], self.rounding[0], end)
+        return all(np.all(np.abs(a[end]) <= REST_ROUNDING * r)
+                   for a, r in zip(given[1:], self.rounding[1:]))
+
+    # --- evaluation -------------------------------------------------------------------------
+    def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        if order > DEGREE:
+            return np.zeros((len(t), self.m))
+        seg = np.clip(np.searchsorted(self.t, t, side='right') - 1, 0, len(self.h) - 1)
+        h = self.h[seg]
+        tau = np.clip((t - self.t[seg]) / h, 0.0, 1.0)[:, None]
+        c = self.c[seg]                                  # (len(t), 10, m)
+        acc = c[:, DEGREE] * _FALL[DEGREE, order]
+        for j in range(DEGREE - 1, order - 1, -1):
+            acc = acc * tau + c[:, j] * _FALL[j, order]
+        out = acc / h[:, None] ** order
+        if order > 0:
+            out[(t < self.t0) | (t > self.t_end)] = 0.0
+        return out
+
+    def jet(self, t: float, upto: int) -> np.ndarray:
+        """(upto + 1, m): derivatives 0..4 of the curve at t, 5..upto from a polynomial fit
+        of its gamma'' over t +- JET_SPAN (clipped to the samples' interval)."""
+        tt = np.array([min(max(float(t), self.t0), self.t_end)])
+        d = np.vstack([self.derivative(tt, k) for k in range(min(upto, ORDERS - 1) + 1)])
+        if not self.t0 <= float(t) <= self.t_end:
+            d[1:] = 0.0                                 # held beyond the ends
+            return np.vstack([d, np.zeros((max(upto - ORDERS + 1, 0), self.m))])
+        if upto < ORDERS:
+            return d
+        return np.vstack([d, self._high_derivatives(float(t), d, upto)])
+
+    def _high_derivatives(self, t: float, d: np.ndarray, upto: int) -> np.ndarray:
+        """Derivatives 5..upto at t: a least-squares polynomial through the samples within
+        JET_SPAN of t (at least JET_SAMPLES of them), of the data minus the curve's Taylor
+        polynomial of order 4 at t (so that the fit holds only the small remainder)."""
+        seg = int(np.clip(np.searchsorted(self.t, t, side='right') - 1, 0, len(self.h) - 1))
+        if self.h[seg] >= JET_SPAN:
+            # samples this far apart: the curve's own derivatives hold no rounding noise
+            # (and a fit through a few far samples would be another curve)
+            return np.vstack([self.derivative(np.array([t]), k) for k in range(ORDERS, upto + 1)])
+        near = np.argsort(np.abs(self.t - t), kind='stable')
+        count = max(int(np.count_nonzero(np.abs(self.t - t) <= JET_SPAN)), JET_SAMPLES)
+        idx = np.sort(near[:min(count, len(self.t))])
+        S = max(float(np.max(np.abs(self.t[idx] - t))), 1e-300)
+        s = (self.t[idx] - t) / S
+        degree = min(JET_DEGREE, self.given * len(idx) - 1)
+        out = np.zeros((upto - ORDERS + 1, self.m))
+        if degree < ORDERS:
+            return out
+        ks = np.arange(ORDERS, degree + 1)
+        fact = np.array([math.factorial(r) for r in range(ORDERS)], dtype=float)
+        taylor = d[:ORDERS] * (S ** np.arange(ORDERS) / fact)[:, None]   # in s
+        for j in range(self.m):
+            rows, rhs = [], []
+            for r in range(self.given):
+                # the data minus the Taylor part, its leading term first (differences first)
+                data = self.D[idx, r, j] - d[r, j]
+                poly = sum(taylor[k, j] * _fall(k, r) * s ** (k - r)
+                           for k in range(r + 1, ORDERS))
+                w = S ** r / (self.rounding[r, j] / self.rounding[0, j])
+                rows.append(w * np.array([_fall(k, r) for k in ks])[None, :]
+                            * s[:, None] ** (ks - r)[None, :] / S ** r)
+                rhs.append(w * (data - poly / S ** r))
+            coef, *_ = np.linalg.lstsq(np.vstack(rows), np.concatenate(rhs), rcond=None)
+            for k in range(ORDERS, min(upto, degree) + 1):
+                out[k - ORDERS, j] = coef[k - ORDERS] * math.factorial(k) / S ** k
+        return out
+
+    def at_rest(self, t: float) -> bool:
+        """Whether the curve is at rest (derivatives 1..4 zero) at an end or beyond it."""
+        if t <= self.t0:
+            return self.rest[0]
+        if t >= self.t_end:
+            return self.rest[1]
+        return False
+
+
+def _fall(j: int, k: int) -> float:
+    """j! / (j - k)!: the k-th derivative of x^j is _fall(j, k) x^(j - k)."""
+    return math.factorial(j) / math.factorial(j - k) if j >= k else 0.0
+
+
+def _rounding(given: list[np.ndarray], hbar: float) -> np.ndarray:
+    """sigma_r (given, m): the rounding eps max |y_r| of each column; a column of zeros (an
+    output that does not move) gets that of its positions over one sample spacing, at
+    most MAX_ROUNDING_RATIO finer, so that no weight of the smoothing is infinite."""
+    scale = [np.max(np.abs(a), axis=0) for a in given]
+    s0 = np.maximum.reduce([scale[r] * hbar ** r for r in range(len(given))])
+    s0 = np.maximum(s0, 1e-300)
+    return np.array([EPS * np.maximum(scale[r], s0 / hbar ** r / MAX_ROUNDING_RATIO)
+                     for r in range(len(given))])
+
+
+def _positions_at_rest(t: np.ndarray, y: np.ndarray, rounding: np.ndarray, end: int) -> bool:
+    """Positions only: the samples within REST_SPAN of the end (and its neighbour) are equal
+    within rounding."""
+    span = np.abs(t - t[end]) <= REST_SPAN
+    span[1 if end == 0 else -2] = True                  # the neighbour at least
+    return bool(np.all(np.abs(y[span] - y[end]) <= REST_ROUNDING * rounding))
+
+
+# --- the node derivatives ------------------------------------------------------------------
+
+def node_derivatives(t: np.ndarray, given: list[np.ndarray], rounding: np.ndarray,
+                     rest: tuple[bool, bool]) -> tuple[np.ndarray, np.ndarray]:
+    """(D, E), each (N, 5, m): D + E are the derivatives 0..4 at the samples of the
+    smoothest curve through the data within their rounding (module docstring). D holds the
+    data (and first guesses of the orders not given, fixed at the ends), E the correction:
+    kept apart, since E is about the rounding of D and would be lost in the sum."""
+    N, m = given[0].shape
+    D = np.zeros((N, ORDERS, m))
+    for r, a in enumerate(given):
+        D[:, r] = a
+    for r in range(len(given), ORDERS):                 # first guesses of the rest
+        D[:, r] = _gradient(D[:, r - 1], t)
+    hard = np.zeros((N, ORDERS), dtype=bool)
+    hard[:, 2] = len(given) == 3                         # y'' kept exactly
+    for end, at_rest in zip((0, -1), rest):
+        if at_rest:
+            D[end, 1:] = 0.0
+            hard[end, 1:] = True
+        else:
+            D[end, len(given):] = _end_fit(t, given, rounding, end)
+            hard[end, len(given):] = True
+    E = np.zeros_like(D)
+    if N > 2:
+        rough = _roughness(np.diff(t))
+        for j in range(m):
+            E[:, :, j] = _smoothing_correction(t, D[:, :, j], hard, len(given),
+                                               rounding[:, j], rough)
+    return D, E
+
+
+def _gradient(a: np.ndarray, t: np.ndarray) -> np.ndarray:
+    return np.gradient(a, t, axis=0) if len(t) > 2 else \
+        np.repeat(((a[1] - a[0]) / (t[1] - t[0]))[None], 2, axis=0)
+
+
+def _end_fit(t: np.ndarray, given: list[np.ndarray], rounding: np.ndarray, end: int
+             ) -> np.ndarray:
+    """The derivatives len(given)..4 at an end, from a one-sided least-squares polynomial
+    through the given orders of the samples within END_SPAN (at least 4 samples), with
+    the end's data subtracted first (the fit then has no large part to lose digits to)."""
+    g = len(given)
+    N = len(t)
+    count = int(np.searchsorted(np.abs(t - t[end])[::(1 if end == 0 else -1)], END_SPAN,
+                                side='right'))
+    count = min(max(count, 6), N)
+    idx = np.arange(count) if end == 0 else np.arange(N - 1, N - 1 - count, -1)
+    S = abs(t[idx[-1]] - t[end])
+    s = (t[idx] - t[end]) / S
+    # positions alone: a lower degree (a one-sided fit's end derivatives amplify the
+    # positions' rounding by its degree to the 2r-th power)
+    degree = min(DEGREE if g > 1 else POSITIONS_END_DEGREE, g * count - 1)
+    ks = np.arange(g, degree + 1)
+    rows, rhs = [], []
+    for r in range(g):
+        # data minus the end's Taylor part in the given orders: d^r/dt^r of sum_{j<g} D_j dt^j/j!
+        taylor = sum(given[j][end] * (s[:, None] * S) ** (j - r) / math.factorial(j - r)
+                     for j in range(r, g))
+        diff = given[r][idx] - given[r][end]           # differences first
+        resid = diff - (taylor - given[r][end])
+        weight = S ** r / (rounding[r] / rounding[0])   # (m,): in units of sigma_0
+        basis = _FALL[ks, r][None, :] * np.where(ks >= r, s[:, None], 1.0) ** \
+            np.maximum(ks - r, 0)[None, :] / S ** r
+        rows.append((basis, weight))
+        rhs.append(resid)
+    m = given[0].shape[1]
+    out = np.zeros((ORDERS - g, m))
+    for j in range(m):
+        A = np.vstack([b * w[j] for b, w in rows])
+        bvec = np.concatenate([rr[:, j] * w[j] for rr, (_, w) in zip(rhs, rows)])
+        coef, *_ = np.linalg.lstsq(A, bvec, rcond=None)
+        for r in range(g, min(ORDERS, degree + 1)):      # higher ones: 0 (few samples)
+            out[r - g, j] = coef[r - g] * math.factorial(r) / S ** r
+    return out
+
+
+def _mismatch_maps(h: np.ndarray, hbar: float) -> np.ndarray:
+    """L (N-1, 5, 10): rho_s = b_s - sum_{r>=s} a_r / (r - s)! of each segment (length h) in
+    the node unknowns x (D_i,r = x_i,r sigma_0 / hbar^r, then D_i+1,r), over sigma_0."""
+    ratio = (h / hbar)[:, None] ** np.arange(ORDERS)[None, :]      # (N-1, 5)
+    L = np.zeros((len(h), ORDERS, 2 * ORDERS))
+    for s in range(ORDERS):
+        L[:, s, ORDERS + s] = ratio[:, s]
+        for r in range(s, ORDERS):
+            L[:, s, r] -= ratio[:, r] / math.factorial(r - s)
+    return L
+
+
+def _mismatches(h: np.ndarray, D: np.ndarray) -> np.ndarray:
+    """rho (N-1, 5) of each segment from node derivatives D (N, 5), differences first."""
+    a = D[:-1] * h[:, None] ** np.arange(ORDERS)
+    diff = (D[1:] - D[:-1]) * h[:, None] ** np.arange(ORDERS)
+    rho = np.empty_like(a)
+    for s in range(ORDERS):
+        rho[:, s] = diff[:, s] - sum(a[:, r] / math.factorial(r - s) for r in range(s + 1, ORDERS))
+    return rho
+
+
+class _Roughness:
+    """The roughness term of the objective, the same for every output: per segment
+    B_i = c_i L_i^T K L_i (in the node unknowns x) and the maps L_i, c_i its weight."""
+
+    def __init__(self, h: np.ndarray):
+        self.hbar = float(np.mean(h))
+        self.L = _mismatch_maps(h, self.hbar)                     # (N-1, 5, 10)
+        # kappa sigma_0^2 h^-9 in the unknowns x, kappa = 1 / (sigma_0^2 hbar omega_c^10)
+        self.c = np.minimum((self.hbar / h) ** 9 / (self.hbar * SMOOTHING_RATE) ** 10,
+                            MAX_ROUGHNESS_WEIGHT)
+        KL = np.matmul(_K, self.L)                                 # (N-1, 5, 10)
+        self.KL = KL
+        B = self.c[:, None, None] * np.matmul(self.L.transpose(0, 2, 1), KL)
+        N = len(h) + 1
+        self.band = np.zeros((2 * ORDERS, ORDERS * N))            # upper band layout
+        cols = ORDERS * np.arange(N - 1)
+        for a in range(2 * ORDERS):
+            for b in range(a, 2 * ORDERS):
+                self.band[2 * ORDERS - 1 - (b - a), cols + b] += B[:, a, b]
+
+
+def _roughness(h: np.ndarray) -> _Roughness:
+    return _Roughness(h)
+
+
+def _smoothing_correction(t: np.ndarray, D: np.ndarray, hard: np.ndarray, g: int,
+                          rounding: np.ndarray, rough: _Roughness) -> np.ndarray:
+    """E (N, 5) minimizing the objective of the module docstring around D for one output:
+    banded normal equations in x = E hbar^r / sigma_0 (hard entries stay 0)."""
+    N = len(t)
+    h = np.diff(t)
+    hbar = rough.hbar
+    sigma0 = float(rounding[0])
+    rho = _mismatches(h, D) / sigma0                      # (N-1, 5)
+    # gradient of the roughness at E = 0: c_i L_i^T K rho_i
+    part = -rough.c[:, None] * np.einsum('isk,is->ik', rough.KL, rho)   # (N-1, 10)
+    rhs = np.zeros(ORDERS * N)
+    rhs[:ORDERS * (N - 1)] += part[:, :ORDERS].ravel()
+    rhs[ORDERS:] += part[:, ORDERS:].ravel()
+    H = rough.band.copy()
+    # data: (E_r / sigma_r)^2 = (x_r sigma_0 / (hbar^r sigma_r))^2 for the given orders
+    for r in range(g):
+        H[-1, r::ORDERS] += (sigma0 / (hbar ** r * rounding[r])) ** 2
+    _fix(H, rhs, np.flatnonzero(hard.ravel()))
+    try:
+        x = solveh_banded(H, rhs)
+    except LinAlgError:
+        x = solve_banded((2 * ORDERS - 1, 2 * ORDERS - 1), _full_band(H), rhs)
+    E = x.reshape(N, ORDERS) * sigma0 / hbar ** np.arange(ORDERS)
+    E[hard] = 0.0
+    return E
+
+
+def _fix(H: np.ndarray, rhs: np.ndarray, fixed: np.ndarray) -> None:
+    """Rows and columns of the fixed unknowns replaced by the identity (their x is 0)."""
+    u, n = H.shape[0] - 1, H.shape[1]
+    for d in range(1, u + 1):
+        right = fixed[fixed + d < n]
+        H[u - d, right + d] = 0.0           # H[k, k + d]
+        left = fixed[fixed - d >= 0]
+        H[u - d, left] = 0.0                # H[k - d, k]
+    H[u, fixed] = 1.0
+    rhs[fixed] = 0.0
+
+
+def _full_band(H: np.ndarray) -> np.ndarray:
+    """The symmetric upper band (u + 1, n) as the (2u + 1, n) band solve_banded takes."""
+    u, n = H.shape[0] - 1, H.shape[1]
+    ab = np.zeros((2 * u + 1, n))
+    ab[:u + 1] = H
+    for d in range(1, u + 1):
+        ab[u + d, :n - d] = H[u - d, d:]
+    return ab
+
+
+def segment_coefficients(h: np.ndarray, D: np.ndarray, E: np.ndarray) -> np.ndarray:
+    """c (N-1, 10, m): p(tau) = sum_k c_k tau^k on each segment for the node derivatives
+    D + E (N, 5, m): c_0..c_4 the left node's scaled Taylor coefficients, c_5..c_9 =
+    V^-1 rho with the mismatches rho of D and of E taken apart and added."""
+    N, _, m = D.shape
+    c = np.zeros((N - 1, DEGREE + 1, m))
+    hp = h[:, None, None] ** np.arange(ORDERS)[None, :, None]
+    fact = np.array([math.factorial(r) for r in range(ORDERS)], dtype=float)[None, :, None]
+    c[:, :ORDERS] = (D[:-1] + E[:-1]) * hp / fact
+    for j in range(m):
+        rho = _mismatches(h, D[:, :, j]) + _mismatches(h, E[:, :, j])   # (N-1, 5)
+        c[:, ORDERS:, j] = rho @ _V_INV.T
+    return c
