@@ -6,6 +6,9 @@ import os
 import string
 from contextlib import redirect_stderr, redirect_stdout
 
+import tempfile
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -107,14 +110,17 @@ def test_any_parameter_file_solves_or_is_refused_in_one_line(tmp_path, params, r
 @given(t=st.lists(st.floats(-1e6, 1e6, allow_nan=False), min_size=2, max_size=12),
        y=st.lists(st.floats(-1e9, 1e9, allow_nan=False), min_size=12, max_size=12))
 def test_values_far_out_of_range_never_write_a_nan(tmp_path, t, y):
-    path = tmp_path / 'traj.csv'
+    here = Path(tempfile.mkdtemp(dir=tmp_path))      # one folder per example
+    path = here / 'traj.csv'
     path.write_text('t,s\n' + ''.join(f'{ti!r},{yi!r}\n' for ti, yi in zip(t, y)))
-    out = tmp_path / 'out.csv'
-    code, _, err = run_cli('solve', 'two_mass', '--trajectory', str(path), '--dt', '0.5',
+    out = here / 'out.csv'
+    # about 200 steps whatever the span (a span of 2e6 s at 0.5 s wrote 4e6 rows)
+    dt = max(0.5, (max(t) - min(t)) / 200)
+    code, _, err = run_cli('solve', 'two_mass', '--trajectory', str(path), '--dt', repr(dt),
                            '--out', str(out))
     if code != 0:
         assert len(err.strip().splitlines()) == 1 and 'Traceback' not in err, err
-    for f in tmp_path.glob('out*.csv'):
+    for f in here.glob('out*.csv'):
         data = np.loadtxt(f, delimiter=',', skiprows=1, ndmin=2)
         assert np.all(np.isfinite(data))
 
