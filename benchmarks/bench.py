@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
 import platform
 import resource
 import time
@@ -11,7 +12,10 @@ import tracemalloc
 
 import numpy as np
 
-from ul_inverse.core import flat
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                                'test'))   # the closed forms are the tests' oracles
+import flat  # noqa: E402
+import flat_cranes  # noqa: E402
 from ul_inverse.core.models import get_model
 from ul_inverse.core.solver import METHODS, InverseStepper, Options, Problem, consistent_start
 from ul_inverse.core.trajectory import RestToRest
@@ -124,7 +128,6 @@ def bench_closed_form(system: str, problem, traj, repeats: int) -> dict | None:
     if system == 'two_mass':
         fn = lambda: flat.two_mass(np.array([traj.derivative(t, k)[:, 0] for k in range(5)]), **problem.params)
     elif system in ('overhead_crane', 'rotary_crane'):
-        from ul_inverse.core import flat_cranes
         oracle = getattr(flat_cranes, system)
         fn = lambda: oracle(traj, t, problem.params)
     else:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ul_inverse.loop import Loop, ros_args
+from ul_inverse.loop.processes import Loop, ros_args
 
 CONTROL_PERIOD = 0.005
 GOALS = {'overhead_crane': [(2.0, 1.0, -3.0), (-1.0, 0.5, -4.5), (1.0, -1.0, -2.5), (0.0, 0.0, -4.0)],

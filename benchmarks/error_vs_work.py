@@ -3,6 +3,7 @@ the payload (0, 0, -4) -> (3, 2, -2), every method at several step sizes; error 
 time and inputs of |u - u_exact| / peak |u_exact| against the closed form; work = Newton
 iterations in all (one residual, Jacobian and LU each; the benchmark shows the methods cost
 the same per iteration), the run-in of the consistent start included. Run: .venv/bin/python benchmarks/error_vs_work.py [PNG]"""
+import os
 import sys
 import time
 
@@ -11,7 +12,9 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt
 import numpy as np
 
-from ul_inverse.core import flat_cranes
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                                'test'))   # the closed forms are the tests' oracles
+import flat_cranes  # noqa: E402
 from ul_inverse.core.models import get_model
 from ul_inverse.core.solver import METHODS, Options, Problem, solve
 from ul_inverse.core.trajectory import RestToRest

@@ -214,7 +214,7 @@ def tracking_against_plans(problem, bag: Path, run, t_from: float, origin: float
     the latest recorded plan at each stamp (cubic Hermite, as the plant interpolates it).
     On the wall clock the feedforward's control stamps seldom meet the plant's 5 ms grid,
     so ``tracking`` (common stamps) has few samples there."""
-    from ul_inverse.nodes.simulation import PlanTable
+    from ul_inverse.loop.simulation import PlanTable
     decode = _decoder()
     plans = []
     with BagReader(bag) as reader:

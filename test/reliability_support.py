@@ -34,7 +34,7 @@ def goal_message(kind: str, i: int, names: list[str], target: list[float],
     after ``duration`` s) or one of MALFORMED."""
     import numpy as np
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
-    from ul_inverse.nodes.messages import duration_msg, goal_msg
+    from ul_inverse.ros.messages import duration_msg, goal_msg
     y = np.array([target], dtype=float)
     y[0, 0] += 0.05 * math.sin(0.01 * i)
     if kind == 'valid':
@@ -149,7 +149,7 @@ def publish(spec: dict[str, Any]) -> None:
     transient_local); first waits for a subscriber if spec['wait'] (s), else starts at
     once. Logs ``i time_ns`` per message to spec['log']; stays spec['hold'] s after.
     Starts like a ul_inverse node (``prepare_environment``)."""
-    from ul_inverse.nodes.common import prepare_environment
+    from ul_inverse.ros.common import prepare_environment
     prepare_environment()
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from helpers import Sinusoid, derivs
-from ul_inverse.core import flat, flat_cranes
+import flat
+import flat_cranes
 from ul_inverse.core.models import get_model
 from ul_inverse.core.sampled import Sampled
 from ul_inverse.core.solver import Options, Problem, solve

@@ -1,4 +1,4 @@
-"""ul_inverse.nodes.common, recorder and replay options: the parts that need no DDS."""
+"""ul_inverse.ros.common, recorder and replay options: the parts that need no DDS."""
 from __future__ import annotations
 
 import os
@@ -6,9 +6,9 @@ import signal
 
 import pytest
 
-from ul_inverse.nodes.common import StopFlag, prepare_environment, split_ros_args
-from ul_inverse.nodes.recorder import DEFAULT_TOPICS, build_parser
-from ul_inverse.nodes.replay import ReplayOptions, select_topics
+from ul_inverse.ros.common import StopFlag, prepare_environment, split_ros_args
+from ul_inverse.ros.recorder import DEFAULT_TOPICS, build_parser
+from ul_inverse.ros.replay import ReplayOptions, select_topics
 
 
 def test_ros_arguments_are_split_from_our_own():

@@ -78,7 +78,7 @@ def test_the_installed_command_line_runs_from_the_install_space(workspace):
     env['PYTHONPATH'] += os.pathsep + sysconfig.get_paths()['purelib']
     where = subprocess.run([sys.executable, '-S', '-c', 'import ul_inverse, ul_inverse.paths '
                             'as p; print(ul_inverse.__file__); print(p.config_dir()); '
-                            'from ul_inverse.nodes.common import discovery_profile as d; '
+                            'from ul_inverse.ros.common import discovery_profile as d; '
                             'print(d())'],
                            env=env, cwd=workspace, capture_output=True, text=True,
                            check=True).stdout.split()

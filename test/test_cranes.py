@@ -13,7 +13,7 @@ from scipy.interpolate import CubicSpline
 
 from conftest import VENV_BIN
 from helpers import Sinusoid, fitted_order, rel_max_error
-from ul_inverse.core import flat_cranes
+import flat_cranes
 from ul_inverse.core.analysis import analyze_states
 from ul_inverse.core.models import get_model
 from ul_inverse.core.projection import solve_projection

@@ -5,7 +5,7 @@ from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicSpline
 
 from helpers import Sinusoid, derivs, fitted_order, rel_max_error
-from ul_inverse.core import flat
+import flat
 from ul_inverse.core.analysis import analyze_states
 from ul_inverse.core.models import get_model
 from ul_inverse.core.solver import Options, Problem, solve

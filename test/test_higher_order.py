@@ -4,7 +4,7 @@ import pytest
 
 from helpers import Sinusoid, derivs, fitted_order
 from test_cranes import MOTIONS as CRANE_MOTIONS, ORACLE, problem as crane_problem
-from ul_inverse.core import flat
+import flat
 from ul_inverse.core.models import get_model
 from ul_inverse.core.solver import DEFAULT_METHOD, Options, Problem, solve
 from ul_inverse.core.trajectory import RestToRest

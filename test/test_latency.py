@@ -1,5 +1,5 @@
 """nodes/latency.py: what the nodes report as the latency of the other side's messages."""
-from ul_inverse.nodes.latency import LatencyStats, MessageLatency
+from ul_inverse.loop.latency import LatencyStats, MessageLatency
 
 
 def test_one_way_latency_is_handling_wall_time_minus_the_source_stamp():

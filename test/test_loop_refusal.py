@@ -5,7 +5,7 @@ import pytest
 
 from ul_inverse.demo import read_run
 from ul_inverse.core.models import get_model
-from ul_inverse.loop import Loop, ros_args
+from ul_inverse.loop.processes import Loop, ros_args
 
 pytestmark = pytest.mark.ros
 

@@ -17,9 +17,10 @@ from ul_inverse.core.files import read_trajectory
 from ul_inverse.core.models import get_model
 from ul_inverse.core.solver import Problem
 from ul_inverse.demo import scenario, tracking
-from ul_inverse.nodes.online import Goal, GoalError, Planner, PlannerConfig
-from ul_inverse.nodes.simulation import (PlantSim, closed_loop_matrix, configured_gains,
-                                         gains_from_mapping, initial_state)
+from ul_inverse.loop.goals import Goal, GoalError
+from ul_inverse.loop.planner import Planner, PlannerConfig
+from ul_inverse.loop.gains import closed_loop_matrix, configured_gains, gains_from_mapping
+from ul_inverse.loop.simulation import PlantSim, initial_state
 from ul_inverse.paths import config_dir
 
 SHIP, AIRCRAFT = get_model('ship'), get_model('aircraft')

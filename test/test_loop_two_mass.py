@@ -31,7 +31,7 @@ def test_the_plant_tracks_the_goal_despite_mismatch_and_offset(tmp_path, system,
 
 def test_the_plant_goes_on_at_real_time_when_the_feedforward_stops_answering(tmp_path):
     import time
-    from ul_inverse.loop import Loop, ros_args
+    from ul_inverse.loop.processes import Loop, ros_args
     with Loop(tmp_path / 'logs') as loop:
         loop.start('feedforward', ['feedforward', 'two_mass', *ros_args({'use_sim_time': True})])
         loop.start('plant', ['plant', 'two_mass', *ros_args({

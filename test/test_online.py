@@ -1,4 +1,4 @@
-"""The online planner (ul_inverse.nodes.online) and the plant side (nodes.simulation),
+"""The online planner (ul_inverse.loop.planner) and the plant side (nodes.simulation),
 without ROS: goals, splices, receding windows, determinism, feedback gains, closed loop."""
 from __future__ import annotations
 
@@ -12,10 +12,11 @@ import pytest
 from ul_inverse.core.models import get_model
 from ul_inverse.core.solver import Options, Problem, solve, steady_state
 from ul_inverse.core.trajectory import JOIN_ORDER, derivatives_at
-from ul_inverse.loop import ros_args, ros_value
-from ul_inverse.nodes.online import Goal, GoalError, Planner, PlannerConfig, check_goal
-from ul_inverse.nodes.simulation import (Gains, GainsError, PlanTable, PlantSim,
-                                         configured_gains, gains_from_mapping, initial_state)
+from ul_inverse.loop.processes import ros_args, ros_value
+from ul_inverse.loop.goals import Goal, GoalError, check_goal
+from ul_inverse.loop.planner import Planner, PlannerConfig
+from ul_inverse.loop.gains import Gains, GainsError, configured_gains, gains_from_mapping
+from ul_inverse.loop.simulation import PlanTable, PlantSim, initial_state
 from ul_inverse.paths import config_dir
 
 DT = 1e-3
@@ -114,7 +115,7 @@ def test_the_online_solution_matches_the_offline_solve_of_the_same_motion():
         pl.replan(t)
     L = layout(p)
     # offline: the same gamma (the planner's plan) from t = 0.3, at rest there
-    from ul_inverse.nodes.online import _OnGrid
+    from ul_inverse.core.trajectory import OnGrid as _OnGrid
     traj = _OnGrid(pl.plan, DT)
     traj.t0, traj.t_end = 0.3, 2.9
     res = solve(p, traj, Options(dt=DT, method=pl.options.method))
@@ -265,7 +266,7 @@ def test_plan_tables_interpolate_cubics_exactly():
     t = np.array([0.0, 0.033, 0.5, 0.97, 1.0])
     val, rate = table.at_many(t)
     np.testing.assert_allclose(val[:, 0], f(t), atol=1e-13)
-    assert table.at(1.2) is None and table.at_many(np.array([0.5, 1.2])) is None
+    assert table.at_many(np.array([1.2])) is None and table.at_many(np.array([0.5, 1.2])) is None
 
 
 def test_gains_from_the_config_file_fit_their_models():
@@ -354,7 +355,7 @@ def test_feedforward_plus_feedback_tracks_despite_mismatch_and_offset(
 # --- odds and ends -----------------------------------------------------------------------
 
 def test_the_planner_and_the_plant_side_import_no_ros():
-    code = ('import sys, ul_inverse.core, ul_inverse.nodes.online, ul_inverse.nodes.simulation, '
+    code = ('import sys, ul_inverse.core, ul_inverse.loop.planner, ul_inverse.loop.simulation, '
             'ul_inverse.loop; bad = [m for m in sys.modules if m.split(".")[0] in '
             '("rclpy", "rcl_interfaces", "sensor_msgs")]; print(bad); sys.exit(bool(bad))')
     proc = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from reliability_support import start_helper, wait_for_text
-from ul_inverse.loop import Loop, ros_args
+from ul_inverse.loop.processes import Loop, ros_args
 
 pytestmark = pytest.mark.ros
 
@@ -75,7 +75,7 @@ def test_a_domain_sees_none_of_the_other_domains_topics_or_nodes(domains, key, o
 
 
 ENV_PROBE = ('import os, json\n'
-             'from ul_inverse.nodes.common import ros_session\n'
+             'from ul_inverse.ros.common import ros_session\n'
              'with ros_session([]):\n'
              '    print(json.dumps({k: os.environ.get(k) for k in ('
              '"ROS_AUTOMATIC_DISCOVERY_RANGE", "FASTRTPS_DEFAULT_PROFILES_FILE")}))\n')

@@ -23,7 +23,7 @@ from reliability_support import (MALFORMED, read_loop_bag, start_helper, trackin
                                  wait_for_text)
 from ul_inverse.core.models import get_model
 from ul_inverse.core.solver import Problem
-from ul_inverse.loop import Loop, ros_args
+from ul_inverse.loop.processes import Loop, ros_args
 
 pytestmark = pytest.mark.ros
 

@@ -17,12 +17,13 @@ from hypothesis import strategies as st
 
 from ul_inverse.core.models import get_model
 from ul_inverse.core.solver import Problem
-from ul_inverse.nodes.online import MAX_GOAL_VALUE, GoalError, Planner, PlannerConfig
+from ul_inverse.loop.goals import MAX_GOAL_VALUE, GoalError
+from ul_inverse.loop.planner import Planner, PlannerConfig
 
 trajectory_msgs = pytest.importorskip('trajectory_msgs.msg')
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint  # noqa: E402
 
-from ul_inverse.nodes import messages as msgs  # noqa: E402
+from ul_inverse.ros import messages as msgs  # noqa: E402
 
 SETTINGS = settings(max_examples=150, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow])
@@ -217,7 +218,7 @@ def test_a_drop_faster_than_gravity_is_refused_and_the_plan_kept(crane):
 
 # --- the intake under a flood: checked goals waiting for their solve ------------------------
 
-from ul_inverse.nodes.goalqueue import GoalQueue, QueueFull, Waiting, supersedes  # noqa: E402
+from ul_inverse.loop.goalqueue import GoalQueue, QueueFull, Waiting, supersedes  # noqa: E402
 
 
 def waiting(start, tag):

@@ -63,7 +63,7 @@ def test_plot_writes_the_png_of_a_loop_bag(demo_bag, tmp_path):
 
 def test_the_digest_is_the_feedforwards_own():
     import numpy as np
-    from ul_inverse.nodes.messages import goal_digest as node_digest, goal_msg
+    from ul_inverse.ros.messages import goal_digest as node_digest, goal_msg
     msg = goal_msg(['x', 'y'], [0.5, 1.25], np.array([[1.0, -2.0], [3.5, 4.0]]),
                    np.zeros((2, 2)), np.zeros((2, 2)), stamp_ns_=1_500_000_001)
     assert goal_digest(msg) == node_digest(msg)

@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from reliability_support import recorded, sent, start_cli, start_helper, wait_for_text
-from ul_inverse.loop import reserve_domain_id
+from ul_inverse.loop.processes import reserve_domain_id
 
 pytestmark = pytest.mark.ros
 

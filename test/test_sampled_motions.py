@@ -14,7 +14,8 @@ from ul_inverse.core.modelfile import load_model_file
 from ul_inverse.core.sampled import Sampled
 from ul_inverse.core.solver import Options, Problem, solve, steady_state
 from ul_inverse.core.trajectory import RestToRest
-from ul_inverse.nodes.online import Goal, Planner, PlannerConfig
+from ul_inverse.loop.goals import Goal
+from ul_inverse.loop.planner import Planner, PlannerConfig
 from ul_inverse.paths import config_dir
 
 SPACINGS = (0.5e-3, 1e-3, 2e-3, 10e-3, 20e-3)

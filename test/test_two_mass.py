@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from helpers import Sinusoid, derivs, fitted_order, rel_max_error
-from ul_inverse.core import flat
+import flat
 from ul_inverse.core.models import get_model
 from ul_inverse.core.solver import Options, Problem, solve
 from ul_inverse.core.trajectory import RestToRest

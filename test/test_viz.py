@@ -1,4 +1,4 @@
-"""ul_inverse.viz and ul_inverse.nodes.markers: the machines are drawn where their models
+"""ul_inverse.viz and ul_inverse.ros.markers: the machines are drawn where their models
 put them, and every marker array is complete, with stable ids and no stale markers."""
 from __future__ import annotations
 
@@ -259,7 +259,7 @@ class FakeNode:
 
 
 def marker_publisher(system='overhead_crane', links=None, **kw):
-    from ul_inverse.nodes.markers import MarkerPublisher
+    from ul_inverse.ros.markers import MarkerPublisher
     pr = problem(system, links)
     node = FakeNode()
     return MarkerPublisher(node, pr.model, pr.params, **kw), node.publishers[0], pr

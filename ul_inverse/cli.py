@@ -11,11 +11,6 @@ from typing import Any, Callable, Sequence
 
 PROG = 'ul-inverse'
 # settings that may stand in a ROS parameter file beside the model's parameters
-NODE_SETTINGS = {'system', 'dt', 'horizon', 'replan_period', 'publish_rate', 'method',
-                 'use_sim_time', 'rate', 'gains', 'kp', 'kd', 'sim_rate', 'links',
-                 'initial_offset', 'start_outputs', 'hold', 'status_rate', 'sim_time'}
-
-
 class CliError(Exception):
     """A user-facing failure: printed as one line, exit status ``code``."""
 
@@ -29,7 +24,9 @@ def load_problem(system: str, params_file: str | None, *, compiled: bool | None 
     from .core.files import read_params
     from .core.models import get_model
     from .core.solver import Problem
+    from .loop.settings import node_setting_names
     overrides: dict[str, Any] = read_params(params_file) if params_file else {}
+    node_settings = node_setting_names()
     structural = {k: overrides[k] for k in ('links',) if k in overrides}
     model = get_model(system, structural)
     names = {p.name for p in model.parameters}
@@ -37,7 +34,7 @@ def load_problem(system: str, params_file: str | None, *, compiled: bool | None 
     for key, value in overrides.items():
         if key in names or key in model.structural:
             model_overrides[key] = value
-        elif key not in NODE_SETTINGS:
+        elif key not in node_settings and not key.startswith('gains.'):   # a node's
             raise CliError(f'{params_file}: unknown parameter {key!r} for {model.name} '
                            f'(known: {", ".join(sorted(names))})')
     return model, Problem(model, model_overrides, compiled=compiled)
@@ -174,14 +171,10 @@ def write_result(path: str | None, model, result) -> str | None:
     return path
 
 
-def _delegate(module: str, func: str = 'main') -> Callable[[Sequence[str]], int]:
+def _delegate(module: str) -> Callable[[Sequence[str]], int]:
     def run(argv: Sequence[str]) -> int:
         import importlib
-        try:
-            mod = importlib.import_module(f'ul_inverse.{module}')
-        except ImportError as exc:
-            raise CliError(f'{module.split(".")[-1]} is not available yet ({exc})') from exc
-        return int(getattr(mod, func)(list(argv)) or 0)
+        return int(importlib.import_module(f'ul_inverse.{module}').main(list(argv)) or 0)
     return run
 
 
@@ -190,13 +183,13 @@ DELEGATED = {
     'demo': 'demo',
     'plot': 'plot',
     'animate': 'animate',
-    'replay': 'nodes.replay',
-    'record': 'nodes.recorder',
-    'recorder': 'nodes.recorder',
+    'replay': 'ros.replay',
+    'record': 'ros.recorder',
+    'recorder': 'ros.recorder',
     'recover': 'bag.recover',
-    'feedforward': 'nodes.feedforward',
-    'plant': 'nodes.plant',
-    'goal': 'nodes.goal',
+    'feedforward': 'ros.feedforward',
+    'plant': 'ros.plant',
+    'goal': 'ros.goal',
 }
 
 
@@ -224,10 +217,6 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-class _Parser(argparse.ArgumentParser):
-    pass
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
@@ -250,10 +239,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         from .core.files import InputError
         from .core.model import ModelError
         from .core.solver import SolveError
-        try:
-            from .bag.errors import BagError
-        except ImportError:      # pragma: no cover - the bag package ships with the core
-            BagError = InputError
+        from .bag.errors import BagError
         if isinstance(exc, (InputError, ModelError, SolveError, BagError)):
             print(f'{PROG}: {exc}', file=sys.stderr)
             return 2

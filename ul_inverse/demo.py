@@ -247,7 +247,7 @@ def run_loop(sc: Scenario, bag: Path, *, sim_duration: float | None = None,
     clock starts) and ``extra_goals`` ((wall delay, goal arguments) once it runs); returns
     when the plant has simulated ``sim_duration`` s and everything has stopped. ``env``
     and ``wrap`` go to :class:`ul_inverse.loop.Loop` (e.g. the processes on two hosts)."""
-    from .loop import Loop, LoopError, ros_args
+    from .loop.processes import Loop, LoopError, ros_args
     from .core.models import get_model
     model = get_model(sc.system, {'links': sc.links} if sc.links else {})
     goal_args = ['goal', sc.system, '--at', repr(goal_at), '--wait', '--timeout', '30']
@@ -297,7 +297,7 @@ def run_loop(sc: Scenario, bag: Path, *, sim_duration: float | None = None,
 def _run(loop, sc: Scenario, bag: Path, goal_args: list[str], early_goals, extra_goals,
          ff: dict, pl: dict, timeout: float, sim_duration: float) -> 'RunResult':
     """The processes of ``run_loop`` in ``loop``, in order; the run's result."""
-    from .loop import LoopError, ros_args
+    from .loop.processes import LoopError, ros_args
     t_start = time.monotonic()
     # the recorder on the wall clock: its graph polling runs on its node clock, which
     # under use_sim_time stands still until the plant's clock runs
@@ -340,7 +340,7 @@ def _run(loop, sc: Scenario, bag: Path, goal_args: list[str], early_goals, extra
 def _accepted(loop, name: str, timeout: float = 45.0) -> None:
     """Until the goal process ``name`` reports its goal accepted (it stays on a little
     longer for the recorder); LoopError if it is refused or ends without."""
-    from .loop import LoopError
+    from .loop.processes import LoopError
     if not loop.wait_for_log(name, 'accepted:', timeout):
         raise LoopError(f'{name} was not accepted:\n{loop.tail(name)}')
 
@@ -392,7 +392,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     stamp = time.strftime('%Y%m%d-%H%M%S')
     bag = out / f'{name}-{stamp}.mcap'
     print(f'demo: {system}: {sc.note}; recording {bag}', flush=True)
-    from .loop import LoopError
+    from .loop.processes import LoopError
     try:
         res = run_loop(sc, bag)
     except LoopError as exc:

@@ -23,18 +23,14 @@ def config_dir() -> Path:
 
 
 def example_name(model) -> str:
-    """The name under which a model's shipped files live (elastic_arm_1link for links=1)."""
-    links = model.structural.get('links') if hasattr(model, 'structural') else None
+    """The name under which a model's shipped files and gains live (elastic_arm_1link for
+    links=1)."""
+    links = model.structural.get('links') if model.structural else None
     return f'{model.name}_1link' if links == 1 else model.name
 
 
 def example_trajectory(system: str) -> Path | None:
     path = config_dir() / f'{system}_example.csv'
-    return path if path.exists() else None
-
-
-def default_params_file(system: str) -> Path | None:
-    path = config_dir() / f'{system}.yaml'
     return path if path.exists() else None
 
 

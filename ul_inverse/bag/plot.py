@@ -115,7 +115,7 @@ class _Decoder:
 
 
 def goal_digest(msg: Any) -> str:
-    """:func:`ul_inverse.nodes.messages.goal_digest` of a decoded goal (any decoder)."""
+    """:func:`ul_inverse.ros.messages.goal_digest` of a decoded goal (any decoder)."""
     def ns(t: Any) -> int:
         return int(t.sec) * 1_000_000_000 + int(t.nanosec)
     h = hashlib.sha1()

@@ -217,13 +217,6 @@ def read_params(path: str) -> dict[str, Any]:
     return out
 
 
-def model_params(params: Mapping[str, Any], model_param_names: Sequence[str],
-                 extra_allowed: Sequence[str] = ()) -> dict[str, Any]:
-    """The model's parameters out of a ROS-style file that may also hold node settings."""
-    keep = set(model_param_names) | set(extra_allowed)
-    return {k: v for k, v in params.items() if k in keep}
-
-
 def write_result_csv(path: str, t, q, v, u, names_q, names_v, names_u, *,
                      status_comment: str | None = None) -> None:
     """Header t, q.<name>.., v.<name>.., u.<name>..; refuses to write non-finite values."""

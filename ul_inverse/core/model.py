@@ -78,9 +78,9 @@ class Equations:
 class Model:
     """A system: names, parameters and the function that writes its equations.
 
-    ``nominal(p, y0[, yd])``: a guess of q (n,) for outputs y0 (and their velocity yd, for
-    models whose guess depends on the direction of motion: ship, aircraft), used only to
-    start the consistent-start solve. ``derive(p)``: fills in parameters whose default
+    ``nominal(p, y0, yd)``: a guess of q (n,) for outputs y0 moving at yd (None: at rest;
+    the ship and the aircraft head along it), used only to start the consistent-start
+    solve. ``derive(p)``: fills in parameters whose default
     depends on others (the ship's output point) and returns the completed dict.
     ``structural``: parameters that select a variant and are not in the parameter vector
     (the elastic arm's ``links``). ``rest_outputs``: outputs of a typical rest position.
@@ -99,7 +99,7 @@ class Model:
     output_names: tuple[str, ...]
     parameters: tuple[Parameter, ...]
     equations: Callable[[Symbols], Equations]
-    nominal: Callable[[Mapping[str, Any]], np.ndarray] | None = None
+    nominal: Callable[[Mapping[str, Any], Any, Any], np.ndarray] | None = None
     derive: Callable[[dict[str, Any]], dict[str, Any]] | None = None
     structural: Mapping[str, Any] = field(default_factory=dict)
     description: str = ''

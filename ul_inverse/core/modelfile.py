@@ -267,7 +267,7 @@ def load_model_file(path: str) -> Model:
             for i, mg in enumerate(doc.get('margins') or []))
         return Equations(M=M, Q=Q, Phi=ca.vertcat(*Phi), margins=margins)
 
-    def nominal(p, y0=None):
+    def nominal(p, y0=None, yd=None):
         spec_nom = doc.get('nominal') or {}
         q = np.zeros(len(coords))
         if not spec_nom:

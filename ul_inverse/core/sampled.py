@@ -28,9 +28,11 @@ which the inputs depend) continuous and accurate. Three things make that delicat
   0..4 of the curve and 5..8 from a least-squares polynomial fit of the samples within
   ``JET_SPAN`` of the time, which averages the noise out.
 
-Ends: where the given derivatives are zero within their rounding (or ``rest_ends`` for
-positions only), the curve is at rest there to the 4th derivative (it joins a hold C4);
-otherwise the derivatives that were not given are fitted one-sidedly over ``END_SPAN``.
+Stops: at a sample whose given rates (y', y'') are zero within their rounding the curve is
+at rest to the 4th derivative (a waypoint where the motion stops; at an end it joins a hold
+C4); positions only: at an end whose samples are equal for ``REST_SPAN`` (or with
+``rest_ends``). At other ends the derivatives that were not given are fitted one-sidedly
+over ``END_SPAN``.
 """
 from __future__ import annotations
 
@@ -222,20 +224,28 @@ def node_derivatives(t: np.ndarray, given: list[np.ndarray], rounding: np.ndarra
         D[:, r] = a
     for r in range(len(given), ORDERS):                 # first guesses of the rest
         D[:, r] = _gradient(D[:, r - 1], t)
-    hard = np.zeros((N, ORDERS), dtype=bool)
+    hard = np.zeros((N, ORDERS, m), dtype=bool)
     hard[:, 2] = len(given) == 3                         # y'' kept exactly
+    if len(given) > 1:
+        # a sample whose given rates are all zero (within rounding) is a stop: at rest to
+        # the 4th derivative there (a waypoint at rest, not a turning point of a spline)
+        stop = np.all([np.abs(a) <= REST_ROUNDING * r for a, r in
+                       zip(given[1:], rounding[1:])], axis=0)          # (N, m)
+        D[:, 1:] = np.where(stop[:, None, :], 0.0, D[:, 1:])
+        hard[:, 1:] |= stop[:, None, :]
     for end, at_rest in zip((0, -1), rest):
         if at_rest:
             D[end, 1:] = 0.0
             hard[end, 1:] = True
         else:
-            D[end, len(given):] = _end_fit(t, given, rounding, end)
+            D[end, len(given):] = np.where(hard[end, len(given):], D[end, len(given):],
+                                           _end_fit(t, given, rounding, end))
             hard[end, len(given):] = True
     E = np.zeros_like(D)
     if N > 2:
         rough = _roughness(np.diff(t))
         for j in range(m):
-            E[:, :, j] = _smoothing_correction(t, D[:, :, j], hard, len(given),
+            E[:, :, j] = _smoothing_correction(t, D[:, :, j], hard[:, :, j], len(given),
                                                rounding[:, j], rough)
     return D, E
 

@@ -26,7 +26,6 @@ only, from the equilibrium: internal dynamics, where a system has them, then sta
 """
 from __future__ import annotations
 
-import inspect
 import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping
@@ -162,27 +161,10 @@ class Problem:
         return np.linalg.solve(self.M(q), self.Q(q, v, u))
 
     def nominal(self, y0: np.ndarray, yd: np.ndarray | None = None) -> np.ndarray:
-        """The model's guess of q for outputs y0; models whose guess depends on the
-        direction of motion (ship, aircraft: heading along the path) take yd as well."""
+        """The model's guess of q for outputs y0 moving at yd (``Model.nominal``)."""
         if self.model.nominal is None:
             return np.zeros(self.model.n)
-        if yd is not None and _takes_three(self.model.nominal):
-            return np.asarray(self.model.nominal(self.params, y0, yd), dtype=float)
-        try:
-            return np.asarray(self.model.nominal(self.params, y0), dtype=float)
-        except TypeError:
-            return np.asarray(self.model.nominal(self.params), dtype=float)
-
-
-def _takes_three(f) -> bool:
-    """Whether ``f`` accepts three positional arguments (p, y0, yd)."""
-    try:
-        params = list(inspect.signature(f).parameters.values())
-    except (TypeError, ValueError):
-        return False
-    if any(p.kind is p.VAR_POSITIONAL for p in params):
-        return True
-    return sum(p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD) for p in params) >= 3
+        return np.asarray(self.model.nominal(self.params, y0, yd), dtype=float)
 
 
 @dataclass

@@ -176,10 +176,12 @@ class Symbolic:
 
     @cached_property
     def f_forward_jac(self) -> ca.Function:
+        """(x = [q, v], u, p) -> (d rhs/dx, d rhs/du) of the forward dynamics."""
         s = self.s
         x = ca.vertcat(s.q, s.v)
         rhs = ca.vertcat(ca.mtimes(self.A, s.v), ca.solve(self.M, self.Q))
-        return ca.Function('forward_jac', [x, s.u, self.pvec], [ca.densify(ca.jacobian(rhs, x))])
+        return ca.Function('forward_jac', [x, s.u, self.pvec],
+                           [ca.densify(ca.jacobian(rhs, x)), ca.densify(ca.jacobian(rhs, s.u))])
 
     # --- the step of the index-3 DAE ------------------------------------------------------
     def step_expressions(self) -> tuple[Any, Any, Any, Any]:

@@ -10,7 +10,8 @@ because a BDF-k step needs u (which depends on gamma^(4)) to be C^k where it sta
   vanish at both ends (smooth to the 4th derivative).
 * ``Join``: a Hermite bridge on [ta, tb] that matches derivatives 0..K of one trajectory at
   ta and of another at tb (degree 2K + 1; K = 8 by default: run-in, goal splices).
-* ``Piecewise``: trajectories one after another in time.
+* ``Piecewise``: trajectories one after another in time (spliced and trimmed by the
+  planner); ``Shifted``: one delayed; ``OnGrid``: one sampled at exact grid times.
 * ``Hold``, ``Steady``: constant outputs; outputs moving straight at a constant rate.
 Outside its interval a trajectory holds its end value (derivatives 0).
 
@@ -147,11 +148,16 @@ class Taylor:
         return acc
 
 
-@dataclass
+@dataclass(frozen=True)
 class Piecewise:
-    """Trajectories in sequence: pieces[i] is used on [starts[i], starts[i+1])."""
-    pieces: list
-    starts: list
+    """Trajectories in sequence: ``pieces[i]`` is used from ``starts[i]`` until
+    ``starts[i + 1]``; the last one holds its end afterwards (the planner's gamma(t))."""
+    pieces: tuple
+    starts: tuple
+
+    def __post_init__(self):
+        object.__setattr__(self, 'pieces', tuple(self.pieces))
+        object.__setattr__(self, 'starts', tuple(float(x) for x in self.starts))
 
     @property
     def t0(self) -> float:
@@ -159,7 +165,8 @@ class Piecewise:
 
     @property
     def t_end(self) -> float:
-        return self.pieces[-1].t_end
+        """When the last piece comes to rest (its end; held afterwards)."""
+        return max(self.starts[-1], self.pieces[-1].t_end)
 
     @property
     def m(self) -> int:
@@ -170,6 +177,53 @@ class Piecewise:
 
     def jet(self, t: float, upto: int) -> np.ndarray:
         return derivatives_at(self.pieces[piece_index(self.starts, t)], t, upto)
+
+    def spliced(self, t_s: float, starts: Sequence[float], pieces: Sequence) -> 'Piecewise':
+        """This sequence until t_s, then ``pieces`` (the first starting at t_s)."""
+        keep = [i for i, s in enumerate(self.starts) if s < t_s] or [0]
+        return Piecewise(tuple(self.pieces[i] for i in keep) + tuple(pieces),
+                         tuple(self.starts[i] for i in keep) + tuple(starts))
+
+    def trimmed(self, t: float) -> 'Piecewise':
+        """Without the pieces that ended before t (the one in use at t is kept)."""
+        first = max(int(np.searchsorted(self.starts, t, side='right')) - 1, 0)
+        return Piecewise(self.pieces[first:], self.starts[first:])
+
+
+class Shifted:
+    """A trajectory delayed by ``shift`` seconds."""
+
+    def __init__(self, traj: Trajectory, shift: float):
+        self.traj, self.shift = traj, float(shift)
+        self.t0, self.t_end, self.m = traj.t0 + shift, traj.t_end + shift, traj.m
+
+    def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
+        return self.traj.derivative(self._local(np.asarray(t, dtype=float)), order)
+
+    def jet(self, t: float, upto: int) -> np.ndarray:
+        return derivatives_at(self.traj, float(self._local(np.array([t]))[0]), upto)
+
+    def _local(self, t: np.ndarray) -> np.ndarray:
+        tt = t - self.shift
+        # t >= t0 must not fall before the piece's start by a rounding error (a piece
+        # reports derivatives 0 before its start)
+        return np.where((t >= self.t0) & (tt < self.traj.t0), self.traj.t0, tt)
+
+
+class OnGrid:
+    """gamma sampled at exactly k dt: the same float time for the same grid index, however
+    the stepper computed it (root + j dt), so re-rooted windows repeat bit for bit."""
+
+    def __init__(self, traj: Trajectory, dt: float):
+        self.traj, self.dt = traj, dt
+        self.t0, self.t_end, self.m = traj.t0, traj.t_end, traj.m
+
+    def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
+        k = np.round(np.asarray(t, dtype=float) / self.dt)
+        return self.traj.derivative(k * self.dt, order)
+
+    def jet(self, t: float, upto: int) -> np.ndarray:
+        return derivatives_at(self.traj, round(t / self.dt) * self.dt, upto)
 
 
 def piece_index(starts: Sequence[float], t: float) -> int:

@@ -38,7 +38,4 @@ def get_model(system: str, overrides: Mapping[str, Any] | None = None) -> Model:
     if system.endswith(('.yaml', '.yml')) or '/' in system:
         from ..modelfile import load_model_file
         return load_model_file(system)
-    try:
-        return _builtin(system, overrides)
-    except ImportError as exc:
-        raise ModelError(f'system {system!r} is not built yet ({exc})') from exc
+    return _builtin(system, overrides)

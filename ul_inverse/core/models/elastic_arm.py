@@ -61,14 +61,14 @@ def two_link(s: Symbols) -> Equations:
 MODEL_1 = Model(
     name='elastic_arm', q_names=('q1', 'theta1'), v_names=('q1', 'theta1'),
     u_names=('tau1',), output_names=('q1',), parameters=ONE_LINK, equations=one_link,
-    nominal=lambda p, y0=None: np.zeros(2), structural={'links': 1},
+    nominal=lambda p, y0=None, yd=None: np.zeros(2), structural={'links': 1},
     description='single elastic-joint link (flexible-joint benchmark)',
 )
 MODEL_2 = Model(
     name='elastic_arm', q_names=('q1', 'q2', 'theta1', 'theta2'),
     v_names=('q1', 'q2', 'theta1', 'theta2'), u_names=('tau1', 'tau2'),
     output_names=('q1', 'q2'), parameters=TWO_LINK, equations=two_link,
-    nominal=lambda p, y0=None: np.zeros(4), structural={'links': 2},
+    nominal=lambda p, y0=None, yd=None: np.zeros(4), structural={'links': 2},
     description='two-link planar arm with elastic joints',
 )
 

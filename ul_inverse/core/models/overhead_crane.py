@@ -77,7 +77,7 @@ def equations(s: Symbols) -> Equations:
     return Equations(M=M, Q=Q, Phi=r, margins=margins)
 
 
-def nominal(p: Mapping[str, Any], y0: Any = None) -> np.ndarray:
+def nominal(p: Mapping[str, Any], y0: Any = None, yd: Any = None) -> np.ndarray:
     """Rope vertical under the payload at y0 = [x, y, z]: s1 = x, s2 = y, l = -z."""
     if y0 is None:
         return np.array([0.0, 0.0, 1.0, 0.0, 0.0])

@@ -74,7 +74,7 @@ def equations(s: Symbols) -> Equations:
     return Equations(M=M, Q=Q, Phi=r, margins=margins)
 
 
-def nominal(p: Mapping[str, Any], y0: Any = None) -> np.ndarray:
+def nominal(p: Mapping[str, Any], y0: Any = None, yd: Any = None) -> np.ndarray:
     """Rope vertical under the payload at y0 = [x, y, z]: phi = atan2(y, x), s = hypot(x, y),
     l = -z."""
     if y0 is None:

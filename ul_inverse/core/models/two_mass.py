@@ -23,7 +23,7 @@ def equations(s: Symbols) -> Equations:
     return Equations(M=M, Q=Q, Phi=ca.vertcat(x2))
 
 
-def nominal(p, y0=None) -> np.ndarray:
+def nominal(p, y0=None, yd=None) -> np.ndarray:
     return np.array([-p['d'], 0.0])
 
 

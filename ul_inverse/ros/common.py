@@ -3,7 +3,7 @@
 A node module's ``main(argv)`` parses its own options first (so ``--help`` needs no DDS),
 then either::
 
-    return run_node(lambda: MyNode(options), ros_args)
+    return node_main('name', MyNode, SETTINGS, argv, description=...)
 
 or, when it needs its own loop::
 
@@ -194,14 +194,31 @@ def spin_for(executor: Any, seconds: float, *, period: float = 0.01) -> None:
         executor.spin_once(timeout_sec=min(period, max(end - time.monotonic(), 0.0)))
 
 
-def run_node(make_node: Callable[[], Any], ros_args: Sequence[str] = (), *,
-             until: Callable[[Any], bool] | None = None) -> int:
-    """Start a node under ``rclpy.init``, spin it until SIGINT/SIGTERM (or ``until(node)``),
-    destroy it and shut down. Returns the exit status, 0 on a clean stop."""
-    with ros_session(ros_args) as stop:
-        node = make_node()
+def node_main(name: str, node_class: Callable[..., Any], table: Sequence[Any],
+              argv: Sequence[str] | None, *, description: str,
+              extra_usage: Sequence[tuple[str, str]] = ()) -> int:
+    """The ``main`` of a node that takes an optional SYSTEM argument: parse it (``--help``
+    lists the node's settings, no DDS needed), start the node under ``rclpy.init``, spin it
+    until SIGINT/SIGTERM (or until its ``done``), destroy it and shut down. A node that
+    cannot start (a bad parameter) says so in one line: exit status 2; one that ends
+    ``failed``: 1."""
+    import argparse
+    from ..loop.settings import usage
+    argv = list(sys.argv[1:] if argv is None else argv)
+    own, ros_args = split_ros_args(argv)
+    parser = argparse.ArgumentParser(prog=f'ul-inverse {name}', description=description,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter,
+                                     epilog=usage(table, extra_usage))
+    parser.add_argument('system', nargs='?', help='shortcut for -p system:=SYSTEM')
+    args = parser.parse_args(own)
+    with ros_session(ros_args, program=name) as stop:
         try:
-            spin([node], stop, until=(lambda: until(node)) if until else None)
+            node = node_class(args.system)
+        except Exception as exc:        # a bad parameter: one line, no traceback
+            print(f'{name}: {exc}', file=sys.stderr)
+            return 2
+        try:
+            spin([node], stop, until=lambda: getattr(node, 'done', False))
         finally:
             node.destroy_node()
-    return 0
+    return 1 if getattr(node, 'failed', False) else 0

@@ -1,8 +1,9 @@
 """ROS parameters of the loop's nodes: declared with descriptors, read back as plain values.
 
-The model's own parameters (MODELS.md names) are declared from ``model.parameters`` with
-their units in the description; they take ints or floats (dynamic typing) and are checked
-by the model (``Model.parameter_values``), so ``-p k:=100`` works as well as ``k:=100.0``.
+The node settings come from their tables (``ul_inverse.loop.settings``); the model's own
+parameters are declared from ``model.parameters`` with their units in the description; they
+take ints or floats (dynamic typing) and are checked by the model
+(``Model.parameter_values``), so ``-p k:=100`` works as well as ``k:=100.0``.
 """
 from __future__ import annotations
 
@@ -51,6 +52,24 @@ def declare(node, name: str, default: Any, description: str, *,
             if not default else node.declare_parameter(name, list(default), desc).value
         return list(value) if value is not None else []
     return node.declare_parameter(name, default, desc).value
+
+
+DECLARED_BY_MODEL = ('system', 'links')   # declare_model declares these
+
+
+def declare_settings(node, table: Sequence[Any]) -> dict[str, Any]:
+    """Declare every setting of ``table`` (but system and links: ``declare_model``) and
+    return their values, lists as lists of floats."""
+    out: dict[str, Any] = {}
+    for s in table:
+        if s.name in DECLARED_BY_MODEL:
+            continue
+        constraints = 'one of ' + ', '.join(s.choices) if s.choices else ''
+        value = declare(node, s.name, list(s.default) if s.is_list else s.default,
+                        s.description, low=s.low, high=s.high, read_only=s.read_only,
+                        constraints=constraints, array_of=float if s.is_list else None)
+        out[s.name] = float_list(value) if s.is_list else value
+    return out
 
 
 def declare_model(node, default_system: str = 'two_mass', *, plant: bool = False

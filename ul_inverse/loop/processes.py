@@ -63,7 +63,7 @@ def ros_args(params: Mapping[str, Any] | None = None, params_files: Sequence[str
 
 def discovery_profile() -> Path | None:
     """config/fastdds_discovery.xml: quicker discovery for processes that join late."""
-    from .paths import config_dir
+    from ..paths import config_dir
     path = config_dir() / DISCOVERY_PROFILE
     return path if path.is_file() else None
 

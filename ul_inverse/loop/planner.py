@@ -1,6 +1,6 @@
 """The receding-window planner of the feedforward node, without ROS (unit-testable).
 
-The planner keeps two things: the desired outputs gamma(t) (a ``Plan``: pieces spliced one
+The planner keeps two things: the desired outputs gamma(t) (a ``Piecewise``: pieces spliced one
 after another) and the discrete solution of the servo-constraint DAE (Blajer &
 Kolodziejczyk 2008, eq. 5.2) on a fixed grid t_k = k dt: solution rows z_k = [q, v, u, mu,
 w] from a little before the current root to the end of the window.
@@ -8,7 +8,7 @@ w] from a little before the current root to the end of the window.
 * ``replan(t)`` re-roots the window at the last grid time <= t and solves ``horizon``
   seconds from there, warm-started from the previous window's rows (``State.from_rows``:
   the BDF history and the Newton predictor come from the rows just before the root).
-  Samples of gamma are taken at exactly k dt (``_OnGrid``), and the first window starts
+  Samples of gamma are taken at exactly k dt (``OnGrid``), and the first window starts
   from padded rest rows, so a row depends only on its grid index and the goals received:
   re-rooting reproduces the previous window bit for bit, and a replay of the same goals
   reproduces the same controls.
@@ -51,208 +51,22 @@ import numpy as np
 
 from ..core.analysis import can_rest
 from ..core.kernel import PREDICTOR_DEPTH, STATUS_MARGIN, STATUS_OK
-from ..core.solver import (DEFAULT_METHOD, METHODS, InverseStepper, Options, Problem, State,
+from ..core.solver import (METHODS, InverseStepper, Options, Problem, State,
                            consistent_start)
-from ..core.sampled import Sampled
-from ..core.trajectory import (JOIN_ORDER, Hold, Join, Steady, derivatives_at, piece_index,
-                               piecewise_derivative)
+from ..core.trajectory import (JOIN_ORDER, Hold, Join, OnGrid, Piecewise, Shifted, Steady,
+                               derivatives_at)
+from .goals import Goal, GoalError, check_goal, goal_shape
+from .settings import FEEDFORWARD, defaults
 
+_FF = defaults(FEEDFORWARD)
 GRID_TOL = 1e-6             # fraction of dt: a time this close to a grid time is on it
-SPLICE_LEAD = 0.01          # s, default: a goal with stamp 0 is spliced this long after now
 MIN_JOIN = 0.02             # s, a first point closer than this to t_s counts as "now"
 MATCH_TOL = 1e-6            # a first point this close (derivatives 0..2) continues the plan
 MOVING_TOL = 1e-9           # output rates above this (relative): in motion
-TRANSITION_TIME = 1.0       # s, shortest transition put before a goal that starts elsewhere
 TRANSITION_ACCEL = 0.5      # output units/s^2: longer transitions for larger distances
 TRANSITION_TRIES = 4        # doublings of the transition time before the goal is refused
 SETTLE = 0.5                # s, solved past a goal's last point when it is checked
-CHECK_HORIZON = 60.0        # s, the longest stretch solved to check one goal
 STOP_TIME = 1.0             # s, first try of the stop inserted when a window fails
-MAX_GOAL_VALUE = 1e7        # output units (and /s, /s^2): beyond this a goal value is refused
-END_REST_TOL = 1e-10        # last rates this small relative to the column's peak: at rest
-MAX_GOAL_TIME = 1e7         # s (~4 months): a longer time_from_start is refused
-
-
-class GoalError(ValueError):
-    """A goal that cannot be followed; the message says why (one line)."""
-
-
-# --- goals --------------------------------------------------------------------------------
-
-@dataclass(frozen=True)
-class Goal:
-    """A desired-output trajectory as received (trajectory_msgs/JointTrajectory content).
-
-    names: output names; time_from_start (N,) s; positions (N, m); velocities and
-    accelerations (N, m) or None; start: planner time of header.stamp, None for "now".
-    """
-    names: tuple[str, ...]
-    time_from_start: np.ndarray
-    positions: np.ndarray
-    velocities: np.ndarray | None = None
-    accelerations: np.ndarray | None = None
-    start: float | None = None
-
-
-def check_goal(goal: Goal, output_names: Sequence[str], *, moving_end: bool = False) -> Goal:
-    """The goal with its columns in the model's output order; GoalError if unusable.
-    ``moving_end``: the last point may be in motion (a vehicle; accelerations 0 there)."""
-    outputs = tuple(output_names)
-    names = tuple(goal.names)
-    if not names:
-        raise GoalError(f'joint_names is empty (expected the outputs {", ".join(outputs)})')
-    if len(set(names)) != len(names):
-        dup = next(n for n in names if names.count(n) > 1)
-        raise GoalError(f'joint_names lists {dup!r} twice')
-    if set(names) != set(outputs):
-        raise GoalError(f'joint_names [{", ".join(names)}] are not the outputs of the model '
-                        f'[{", ".join(outputs)}]')
-    t = np.asarray(goal.time_from_start, dtype=float).ravel()
-    if t.size == 0:
-        raise GoalError('the goal has no points')
-    order = [names.index(n) for n in outputs]
-    cols = {}
-    for what in ('positions', 'velocities', 'accelerations'):
-        arr = getattr(goal, what)
-        if arr is None:
-            cols[what] = None
-            continue
-        arr = np.asarray(arr, dtype=float)
-        if arr.shape != (t.size, len(names)):
-            raise GoalError(f'{what} has shape {arr.shape}, expected ({t.size}, {len(names)}) '
-                            '(one value per joint name and point)')
-        bad = np.argwhere(~np.isfinite(arr))
-        if bad.size:
-            i, j = bad[0]
-            raise GoalError(f'point {i}: {what} of {names[j]!r} is {arr[i, j]} (not finite)')
-        big = np.argwhere(np.abs(arr) > MAX_GOAL_VALUE)
-        if big.size:
-            i, j = big[0]
-            raise GoalError(f'point {i}: {what} of {names[j]!r} is {arr[i, j]:g}, beyond '
-                            f'+-{MAX_GOAL_VALUE:g} (far out of any working range)')
-        cols[what] = arr[:, order]
-    if cols['positions'] is None:
-        raise GoalError('the points have no positions')
-    if cols['accelerations'] is not None and cols['velocities'] is None:
-        raise GoalError('accelerations given without velocities')
-    if not np.all(np.isfinite(t)):
-        raise GoalError('time_from_start is not finite')
-    if t[0] < 0:
-        raise GoalError(f'time_from_start must not be negative (point 0: {t[0]:g} s)')
-    if t[-1] > MAX_GOAL_TIME:
-        raise GoalError(f'time_from_start {t[-1]:g} s is beyond {MAX_GOAL_TIME:g} s')
-    steps = np.diff(t)
-    if np.any(steps <= 0):
-        i = int(np.flatnonzero(steps <= 0)[0]) + 1
-        raise GoalError(f'time_from_start must be strictly increasing (point {i}: '
-                        f'{t[i]:g} s after {t[i - 1]:g} s)')
-    for what in ('accelerations',) if moving_end else ('velocities', 'accelerations'):
-        if cols[what] is not None and not _zero_within_rounding(cols[what]):
-            if moving_end:
-                raise GoalError('the last point must be in steady motion (accelerations 0): '
-                                'the plan continues it at its final velocity')
-            raise GoalError(f'the last point must be at rest ({what} 0): the plan holds it')
-    if goal.start is not None and not math.isfinite(goal.start):
-        raise GoalError('header.stamp is not a finite time')
-    return Goal(names=outputs, time_from_start=t, positions=cols['positions'],
-                velocities=cols['velocities'], accelerations=cols['accelerations'],
-                start=goal.start)
-
-
-def _zero_within_rounding(column: np.ndarray) -> bool:
-    """The last row of ``column`` is 0 within what evaluating a curve leaves of it (a dense
-    goal sampled from a curve that comes to rest ends with rates like 1e-13)."""
-    scale = np.max(np.abs(column), axis=0)
-    return bool(np.all(np.abs(column[-1]) <= END_REST_TOL * scale))
-
-
-def goal_shape(goal: Goal, free_ends: bool = False) -> Any:
-    """The goal's points as a trajectory on time_from_start (before any shift).
-
-    One point: held there. Otherwise the samples as ``solve`` reads a trajectory file
-    (``Sampled``: the smoothest C4 curve through them within their rounding; an end whose
-    velocities and accelerations are 0 is at rest to the 4th derivative). Positions only:
-    at rest at both ends, unless ``free_ends`` (a vehicle)."""
-    t, y = goal.time_from_start, goal.positions
-    if len(t) == 1:
-        return Hold(y[0], t0=t[0])
-    return Sampled(t, y, goal.velocities, goal.accelerations,
-                   rest_ends=goal.velocities is None and not free_ends)
-
-
-# --- the desired outputs: pieces in time ---------------------------------------------------
-
-class Shifted:
-    """A trajectory delayed by ``shift`` seconds."""
-
-    def __init__(self, traj: Any, shift: float):
-        self.traj, self.shift = traj, float(shift)
-        self.t0, self.t_end, self.m = traj.t0 + shift, traj.t_end + shift, traj.m
-
-    def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
-        return self.traj.derivative(self._local(np.asarray(t, dtype=float)), order)
-
-    def jet(self, t: float, upto: int) -> np.ndarray:
-        return derivatives_at(self.traj, float(self._local(np.array([t]))[0]), upto)
-
-    def _local(self, t: np.ndarray) -> np.ndarray:
-        tt = t - self.shift
-        # t >= t0 must not fall before the piece's start by a rounding error (a piece
-        # reports derivatives 0 before its start)
-        return np.where((t >= self.t0) & (tt < self.traj.t0), self.traj.t0, tt)
-
-
-@dataclass(frozen=True)
-class Plan:
-    """gamma(t): ``pieces[i]`` is used from ``starts[i]`` until ``starts[i + 1]``."""
-    starts: tuple[float, ...]
-    pieces: tuple[Any, ...]
-
-    @property
-    def m(self) -> int:
-        return self.pieces[0].m
-
-    @property
-    def t0(self) -> float:
-        return self.starts[0]
-
-    @property
-    def t_end(self) -> float:
-        """When the last piece comes to rest (its end; the plan holds it afterwards)."""
-        return max(self.starts[-1], self.pieces[-1].t_end)
-
-    def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
-        return piecewise_derivative(self.starts, self.pieces, t, order)
-
-    def jet(self, t: float, upto: int) -> np.ndarray:
-        return derivatives_at(self.pieces[piece_index(self.starts, t)], t, upto)
-
-    def spliced(self, t_s: float, starts: Sequence[float], pieces: Sequence[Any]) -> 'Plan':
-        """This plan until t_s, then ``pieces`` (the first starting at t_s)."""
-        keep = [i for i, s in enumerate(self.starts) if s < t_s] or [0]
-        return Plan(tuple(self.starts[i] for i in keep) + tuple(starts),
-                    tuple(self.pieces[i] for i in keep) + tuple(pieces))
-
-    def trimmed(self, t: float) -> 'Plan':
-        """Without the pieces that ended before t (the one in use at t is kept)."""
-        first = max(int(np.searchsorted(self.starts, t, side='right')) - 1, 0)
-        return Plan(self.starts[first:], self.pieces[first:])
-
-
-class _OnGrid:
-    """gamma sampled at exactly k dt: the same float time for the same grid index, however
-    the stepper computed it (root + j dt), so re-rooted windows repeat bit for bit."""
-
-    def __init__(self, traj: Any, dt: float):
-        self.traj, self.dt = traj, dt
-        self.t0, self.t_end, self.m = traj.t0, traj.t_end, traj.m
-
-    def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
-        k = np.round(np.asarray(t, dtype=float) / self.dt)
-        return self.traj.derivative(k * self.dt, order)
-
-    def jet(self, t: float, upto: int) -> np.ndarray:
-        return derivatives_at(self.traj, round(t / self.dt) * self.dt, upto)
 
 
 # --- the planner ----------------------------------------------------------------------------
@@ -263,10 +77,21 @@ def moving(velocity: np.ndarray, scale: np.ndarray | None = None) -> bool:
     return bool(np.any(np.abs(np.asarray(velocity, float)) > MOVING_TOL * ref))
 
 
+def default_rest(problem: Problem) -> np.ndarray:
+    """The outputs where a planner or a plant rests by default: those of the model's
+    nominal configuration, or its ``rest_outputs`` where it cannot rest there (the rotary
+    crane's nominal trolley is at the mast)."""
+    y = problem.Phi(problem.nominal(np.zeros(problem.model.m)))
+    rest = problem.model.rest_outputs
+    if rest is not None and not can_rest(problem, y):
+        return np.asarray(rest, dtype=float)
+    return y
+
+
 def start_motion(model, start_outputs, start_velocity, default_outputs
                  ) -> tuple[np.ndarray, np.ndarray]:
     """(y0, y0') where a planner or a plant starts: the arguments where given, else the
-    model's ``steady_motion`` (a vehicle under way), else its nominal rest."""
+    model's ``steady_motion`` (a vehicle under way), else ``default_outputs()`` at rest."""
     steady = model.steady_motion
     if start_outputs is not None and len(start_outputs):
         y0 = np.asarray(start_outputs, dtype=float).ravel()
@@ -289,17 +114,18 @@ def start_motion(model, start_outputs, start_velocity, default_outputs
 
 @dataclass(frozen=True, kw_only=True)
 class PlannerConfig:
-    """Settings of the planner (seconds; see the module constants for the defaults)."""
-    dt: float = 1e-3
-    horizon: float = 2.0
-    method: str = DEFAULT_METHOD
-    splice_lead: float = SPLICE_LEAD
-    transition_time: float = TRANSITION_TIME
+    """Settings of the planner (seconds): the feedforward node's (``settings.FEEDFORWARD``,
+    where they are described), and three of the planner's own (module constants)."""
+    dt: float = _FF['dt']
+    horizon: float = _FF['horizon']
+    method: str = _FF['method']
+    splice_lead: float = _FF['splice_lead']
+    transition_time: float = _FF['transition_time']
+    check_horizon: float = _FF['check_horizon']
+    full_resolve: bool = _FF['full_resolve']
     transition_accel: float = TRANSITION_ACCEL
-    check_horizon: float = CHECK_HORIZON
     settle: float = SETTLE
     match_tol: float = MATCH_TOL
-    full_resolve: bool = False      # re-solve the whole window at every replan
 
     def __post_init__(self):
         for name in ('dt', 'horizon', 'transition_time', 'transition_accel', 'check_horizon'):
@@ -387,23 +213,23 @@ class Planner:
                              '(it holds the steady motion at that velocity)')
         k0 = self.grid_floor(t_now)
         if not self.under_way:
-            self.plan = Plan((-math.inf,), (Hold(y0),))
+            self.plan = Piecewise((Hold(y0),), (-math.inf,))
             start = consistent_start(problem, Hold(y0, t0=k0 * self.dt), self.options)
             # padded rest history: the window kernel state is then the same for every root
             self._k0 = k0 - self.need + 1
             self._rows = np.tile(start.z0, (self.need, 1))
         else:
             # steady motion through y0 at t_k0; its history: the discrete solution itself
-            self.plan = Plan((-math.inf,), (Steady(y0, v0, t0=k0 * self.dt),))
+            self.plan = Piecewise((Steady(y0, v0, t0=k0 * self.dt),), (-math.inf,))
             self._k0 = k0 - self.need + 1
             try:
-                start = consistent_start(problem, _OnGrid(self.plan, self.dt), self.options,
+                start = consistent_start(problem, OnGrid(self.plan, self.dt), self.options,
                                          t0=self._k0 * self.dt)
             except Exception as exc:
                 raise ValueError(f'no consistent steady motion through {y0.tolist()} at '
                                  f'{v0.tolist()}/s: {exc}') from None
             stepper = InverseStepper(problem, self.options, start.state)
-            _, z, out = stepper.advance(_OnGrid(self.plan, self.dt), self.need - 1)
+            _, z, out = stepper.advance(OnGrid(self.plan, self.dt), self.need - 1)
             if out.status != STATUS_OK:
                 raise ValueError(f'cannot hold the steady motion through {y0.tolist()} at '
                                  f'{v0.tolist()}/s: {stepper.message}')
@@ -417,9 +243,8 @@ class Planner:
 
     # --- grid ------------------------------------------------------------------------------
     def default_outputs(self) -> np.ndarray:
-        """The outputs of the model's nominal configuration (where it rests by default)."""
-        q = self.problem.nominal(np.zeros(self.model.m))
-        return self.problem.Phi(q)
+        """Where the planner rests by default (``default_rest``)."""
+        return default_rest(self.problem)
 
     def grid_floor(self, t: float) -> int:
         x = t / self.dt
@@ -468,7 +293,7 @@ class Planner:
         return ks, self._rows[ks - self._k0]
 
     # --- solving ---------------------------------------------------------------------------
-    def _solve(self, plan: Plan, k_start: int, k_end: int
+    def _solve(self, plan: Piecewise, k_start: int, k_end: int
                ) -> tuple[WindowReport, np.ndarray]:
         """Solve ``plan`` from the held row at k_start to k_end: (report, new rows)."""
         i = k_start - self._k0
@@ -480,7 +305,7 @@ class Planner:
         stepper = InverseStepper(self.problem, self.options, state)
         steps = k_end - k_start
         tic = time.perf_counter()
-        _, z, out = stepper.advance(_OnGrid(plan, self.dt), steps)
+        _, z, out = stepper.advance(OnGrid(plan, self.dt), steps)
         elapsed = time.perf_counter() - tic
         if out.status == STATUS_OK and not np.all(np.isfinite(z)):
             status, message = 'failed', 'non-finite values in the solution'

@@ -67,7 +67,7 @@ def build_goal(args: argparse.Namespace):
     against the model (raises ValueError with the reason)."""
     from ..core.files import read_trajectory
     from ..core.models import get_model
-    from .online import Goal, check_goal
+    from ..loop.goals import Goal, check_goal
     model = get_model(args.system, {'links': args.links} if args.links else {})
     names = model.output_names
     if args.to is not None:

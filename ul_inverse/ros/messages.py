@@ -16,7 +16,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from .online import Goal, GoalError
+from ..loop.goals import Goal, GoalError
 
 NS = 1_000_000_000
 STATUS_LEVEL = {'ok': DiagnosticStatus.OK, 'warn': DiagnosticStatus.WARN,
@@ -236,3 +236,11 @@ def _fmt(v: Any) -> str:
         return '[' + ', '.join(_fmt(float(x)) if isinstance(x, (float, np.floating)) else str(x)
                                for x in v) + ']'
     return str(v)
+
+
+def system_override(system: str | None) -> list:
+    """``parameter_overrides`` for a node started as ``ul-inverse NODE SYSTEM``."""
+    if not system:
+        return []
+    from rclpy.parameter import Parameter
+    return [Parameter('system', Parameter.Type.STRING, system)]

@@ -1,0 +1,221 @@
+"""The plant side of the loop, without ROS: forward simulation and plan tables.
+
+* ``PlantSim`` integrates the model's forward dynamics q' = A v, M v' = Q(q, v, u)
+  (``Symbolic.f_forward``) with the classical Runge-Kutta method of order 4 at a fixed
+  step, the input held over each step (a digital controller's zero-order hold).
+* under feedback ``Gains`` (``loop/gains.py``);
+* ``PlanTable`` holds the latest received plan (times and values) and interpolates it at
+  the plant's time: cubic Hermite (with the velocities for positions, Catmull-Rom slopes
+  for the inputs), linear for velocities.
+"""
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import casadi as ca
+import numpy as np
+from scipy.interpolate import CubicHermiteSpline
+
+from ..core.solver import Problem, steady_state
+from .gains import Gains
+
+# --- the plant -----------------------------------------------------------------------------
+
+def initial_state(problem: Problem, start_outputs: np.ndarray, *,
+                  output_offset: Sequence[float] = (), q_offset: Sequence[float] = (),
+                  velocity: Sequence[float] | None = None
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(q0, v0, u0): the static equilibrium with the outputs at start_outputs +
+    output_offset, then q_offset added to the coordinates; at rest. With ``velocity`` (the
+    outputs' rates) the steady straight motion there instead: a ship under way, an
+    aircraft in trim (for the plant's own parameters)."""
+    model = problem.model
+    y = np.asarray(start_outputs, dtype=float).copy()
+    if len(output_offset):
+        off = np.asarray(output_offset, dtype=float)
+        if off.shape != (model.m,):
+            raise ValueError(f'initial_offset must have {model.m} values (outputs '
+                             f'{", ".join(model.output_names)}), got {len(off)}')
+        y = y + off
+    yd = np.zeros(model.m) if velocity is None or not len(velocity) else \
+        np.asarray(velocity, dtype=float)
+    if yd.shape != (model.m,):
+        raise ValueError(f'start_velocity must have {model.m} values (outputs '
+                         f'{", ".join(model.output_names)}), got {len(yd)}')
+    q, v, u = steady_state(problem, y, yd)
+    if len(q_offset):
+        dq = np.asarray(q_offset, dtype=float)
+        if dq.shape != (model.n,):
+            raise ValueError(f'initial_q_offset must have {model.n} values (coordinates '
+                             f'{", ".join(model.q_names)}), got {len(dq)}')
+        q = q + dq
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(u))):
+        raise ValueError(f'no equilibrium found at outputs {y.tolist()}')
+    if np.any(yd):
+        resid = np.max(np.abs(problem.accel(q, v, u)))
+        if not resid <= 1e-6 * (1.0 + np.max(np.abs(v))):
+            raise ValueError(f'no steady motion found at outputs {y.tolist()}, rates '
+                             f'{yd.tolist()} (accelerations {resid:.3g} left)')
+    return q, v, u
+
+
+def step_function(problem: Problem) -> ca.Function:
+    """One step of the closed loop: (x, w, P, h) -> (x_next, u) with x = [q, v],
+    w = [u_ff, q_d, v_d] at the start of the step, P = [p, Kp, Kd, Ky, Kyd] (matrices
+    flattened column-major). u is the feedback law of ``Gains``, held over the step; x_next
+    the classical RK4 step of q' = A v, v' = M^-1 Q (``Symbolic.f_forward``)."""
+    sym = problem.sym
+    n, m = problem.model.n, problem.model.m
+    npar = sym.pvec.numel()
+    x = ca.SX.sym('x', 2 * n)
+    w = ca.SX.sym('w', m + 2 * n)
+    P = ca.SX.sym('P', npar + 2 * m * n + 2 * m * m)
+    h = ca.SX.sym('h')
+    p = P[:npar]
+    off = npar
+    mats = []
+    for rows, cols in ((m, n), (m, n), (m, m), (m, m)):
+        mats.append(ca.reshape(P[off:off + rows * cols], rows, cols))
+        off += rows * cols
+    Kp, Kd, Ky, Kyd = mats
+    u_ff, q_d, v_d = w[:m], w[m:m + n], w[m + n:]
+    q, v = x[:n], x[n:]
+    Phi = ca.Function('Phi', [sym.s.q, sym.pvec], [sym.Phi])
+    C = ca.Function('C', [sym.s.q, sym.pvec], [sym.C])
+    if sym.identity_A:
+        dq = q_d - q
+    else:                   # along the desired body axes (see Gains)
+        dq = ca.solve(ca.Function('A', [sym.s.q, sym.pvec], [sym.A])(q_d, p), q_d - q)
+    u = (u_ff + ca.mtimes(Kp, dq) + ca.mtimes(Kd, v_d - v)
+         + ca.mtimes(Ky, Phi(q_d, p) - Phi(q, p))
+         + ca.mtimes(Kyd, ca.mtimes(C(q_d, p), v_d) - ca.mtimes(C(q, p), v)))
+
+    def f(xx):
+        qd, vd = sym.f_forward(xx[:n], xx[n:], u, p)
+        return ca.vertcat(qd, vd)
+
+    k1 = f(x)
+    k2 = f(x + h / 2 * k1)
+    k3 = f(x + h / 2 * k2)
+    k4 = f(x + h * k3)
+    x_next = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return ca.Function('closed_loop_step', [x, w, P, h], [x_next, u])
+
+
+class PlantSim:
+    """The simulated machine: state (q, v) advanced by fixed RK4 steps of ``h`` seconds
+    under u = u_ff + feedback (``Gains``), the input held over each step."""
+
+    def __init__(self, problem: Problem, q0: np.ndarray, v0: np.ndarray, *, h: float,
+                 gains: Gains | None = None):
+        if not (h > 0 and math.isfinite(h)):
+            raise ValueError(f'the integration step must be positive, got {h!r}')
+        self.problem, self.h = problem, float(h)
+        self.n, self.m = problem.model.n, problem.model.m
+        self.x = np.concatenate([np.asarray(q0, float), np.asarray(v0, float)])
+        self._step = step_function(problem)
+        self._runs: dict[int, ca.Function] = {}
+        self.set_gains(gains or Gains.zeros(self.n, self.m))
+        self.steps = 0
+
+    def set_gains(self, gains: Gains) -> None:
+        self.gains = gains
+        self._P = np.concatenate([self.problem.p] + [np.asarray(a, float).ravel(order='F')
+                                                     for a in (gains.Kp, gains.Kd,
+                                                               gains.Ky, gains.Kyd)])
+
+    @property
+    def q(self) -> np.ndarray:
+        return self.x[:self.n]
+
+    @property
+    def v(self) -> np.ndarray:
+        return self.x[self.n:]
+
+    def outputs(self) -> np.ndarray:
+        return self.problem.Phi(self.q)
+
+    def _run(self, steps: int) -> ca.Function:
+        if steps not in self._runs:
+            acc = self._step.mapaccum('acc', steps, [0], [0])
+            x = ca.MX.sym('x', 2 * self.n)
+            W = ca.MX.sym('W', self.m + 2 * self.n, steps)
+            P = ca.MX.sym('P', len(self._P))
+            X, U = acc(x, W, ca.repmat(P, 1, steps), ca.repmat(ca.MX(self.h), 1, steps))
+            self._runs[steps] = ca.Function('run', [x, W, P], [X, U])
+        return self._runs[steps]
+
+    def advance(self, u_ff: np.ndarray, q_d: np.ndarray, v_d: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """len(u_ff) steps; row j of the arguments is the reference at the start of step j.
+        Returns (states after each step (N, 2n), inputs applied (N, m))."""
+        W = np.hstack([np.atleast_2d(u_ff), np.atleast_2d(q_d), np.atleast_2d(v_d)]).T
+        steps = W.shape[1]
+        X, U = self._run(steps)(self.x, W, self._P)
+        X = np.asarray(X).reshape(2 * self.n, steps, order='F').T
+        U = np.asarray(U).reshape(self.m, steps, order='F').T
+        if not np.all(np.isfinite(X)):
+            raise FloatingPointError(f'the simulation diverged (non-finite state) after '
+                                     f'{self.steps} steps')
+        self.x = X[-1].copy()
+        self.steps += steps
+        return X, U
+
+
+# --- plans received ------------------------------------------------------------------------
+
+class PlanTable:
+    """Values at increasing times (a received plan), interpolated in between.
+
+    ``update`` keeps the previous table for times before the new one starts (a plan that
+    arrives late still leaves the recent past covered)."""
+
+    def __init__(self):
+        self.t: np.ndarray | None = None
+        self.values: np.ndarray | None = None
+        self.rates: np.ndarray | None = None
+        self._previous: tuple | None = None
+
+    def update(self, t: np.ndarray, values: np.ndarray, rates: np.ndarray | None = None
+               ) -> None:
+        t = np.asarray(t, dtype=float)
+        if len(t) < 1 or np.any(np.diff(t) <= 0):
+            return
+        if self.t is not None:
+            self._previous = (self.t, self.values, self.rates)
+        self.t, self.values = t, np.asarray(values, dtype=float)
+        self.rates = None if rates is None else np.asarray(rates, dtype=float)
+
+    def covers(self, t: float) -> bool:
+        return self.t is not None and self.t[0] - 1e-12 <= t <= self.t[-1] + 1e-12
+
+    def at_many(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray | None] | None:
+        """(values, rates) at the times t (N,): the newest table that covers them all, or
+        None. Values by cubic Hermite (with the rates, else Catmull-Rom slopes), rates
+        linear."""
+        for table in ((self.t, self.values, self.rates), self._previous):
+            if table is None or table[0] is None:
+                continue
+            tt, vals, rates = table
+            if tt[0] - 1e-12 <= t[0] and t[-1] <= tt[-1] + 1e-12:
+                return _hermite(tt, vals, rates, np.clip(t, tt[0], tt[-1]))
+        return None
+
+
+def _hermite(tt: np.ndarray, vals: np.ndarray, rates: np.ndarray | None, t: np.ndarray):
+    if len(tt) == 1:
+        return (np.repeat(vals[:1], len(t), axis=0),
+                None if rates is None else np.repeat(rates[:1], len(t), axis=0))
+    slopes = rates if rates is not None else _catmull_rom(tt, vals)
+    values = CubicHermiteSpline(tt, vals, slopes, axis=0)(t)
+    if rates is None:
+        return values, None
+    return values, np.column_stack([np.interp(t, tt, rates[:, j]) for j in range(rates.shape[1])])
+
+
+def _catmull_rom(tt: np.ndarray, vals: np.ndarray) -> np.ndarray:
+    """Central differences (one-sided at the ends)."""
+    lo = np.maximum(np.arange(len(tt)) - 1, 0)
+    hi = np.minimum(np.arange(len(tt)) + 1, len(tt) - 1)
+    return (vals[hi] - vals[lo]) / (tt[hi] - tt[lo])[:, None]

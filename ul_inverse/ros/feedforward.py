@@ -1,0 +1,353 @@
+"""feedforward: the servo-constraint DAE solved online, in a receding window.
+
+Subscribes ``desired_outputs`` (trajectory_msgs/JointTrajectory with the model's output
+names; header.stamp 0 means now); publishes ``control`` (u_d now), ``predicted_state``
+(q_d, v_d now), ``plan`` and ``control_plan`` (the window ahead) and ``feedforward/status``.
+Every message is stamped with the time it is planned for. The planning itself lives in
+:mod:`ul_inverse.loop.planner` (no ROS there); this node converts messages and keeps time.
+
+Time: with ``use_sim_time`` the node answers every /clock tick (the plant's lockstep:
+control for the tick's time, replans and status on the tick's time), so a run is a
+deterministic function of the clock and the goals; otherwise timers on the wall clock at
+``publish_rate`` and ``replan_period``.
+
+    ul-inverse feedforward [SYSTEM] [--ros-args -p name:=value ... --params-file FILE]
+"""
+from __future__ import annotations
+
+import math
+import queue
+import sys
+import threading
+import time
+from typing import Sequence
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+
+from ..core.analysis import pointwise, realization
+from ..core.solver import Problem
+from ..loop.goalqueue import GoalQueue, QueueFull, Waiting
+from ..loop.latency import MessageLatency
+from ..loop.goals import GoalError, check_goal
+from ..loop.planner import Planner, PlannerConfig
+from ..loop.settings import FEEDFORWARD
+from . import messages as msgs
+from .common import node_main
+from .params import declare_model, declare_settings, model_values
+
+SEEN = 32          # goals remembered to take a goal arriving on both readers once
+GOAL_POLL_S = 0.02 # s (wall): how often a goal held back by min_goal_interval is looked at
+REFUSAL_STATUS_S = 0.05  # s (wall): refusals closer than this share one status message
+REFUSAL_LOG_S = 1.0      # s (wall): refusals closer than this to a logged one: counted only
+GIL_SWITCH_S = 0.0005    # s: how soon the control timer gets the interpreter back
+
+
+def _ignore(event) -> None:
+    """A volatile sender does not match the transient-local reader (the other one takes its
+    goals): no warning."""
+
+
+class FeedforwardNode(Node):
+    """The feedforward (see the module docstring); ``system`` overrides the parameter."""
+
+    def __init__(self, system: str | None = None):
+        super().__init__('feedforward', parameter_overrides=msgs.system_override(system))
+        model, values = declare_model(self)
+        self.model = model
+        self.problem = Problem(model, model_values(model, values))
+        p = self._declare_settings()
+        self.sim = bool(self.get_parameter('use_sim_time').value)
+        self._make_planner(p)
+        self._make_io(p)
+        self.publish_plan(self._now())
+        motion = (f' moving at {np.round(self.planner.start_velocity, 6).tolist()}/s'
+                  if self.planner.under_way else '')
+        self.get_logger().info(
+            f'{model.name}: holding {np.round(self.planner.start_outputs, 6).tolist()}'
+            f'{motion}, '
+            f'{self.planner.options.method} dt={self.planner.dt:g} s, horizon '
+            f'{self.planner.config.horizon:g} s, realization {self.realization}, '
+            f'{"simulated time (answers every /clock tick)" if self.sim else "wall clock"}')
+
+    def _make_planner(self, p: dict) -> None:
+        origin = p['time_origin']
+        if origin < 0:
+            origin = 0.0 if self.sim else math.floor(self.get_clock().now().nanoseconds / 1e9)
+        self.axis = msgs.TimeAxis.make(origin, p['dt'])
+        config = PlannerConfig(dt=p['dt'], horizon=p['horizon'], method=p['method'],
+                               splice_lead=p['splice_lead'],
+                               transition_time=p['transition_time'],
+                               check_horizon=p['check_horizon'],
+                               full_resolve=p['full_resolve'])
+        self.replan_period = p['replan_period']
+        self.stride = max(1, int(round(p['plan_step'] / p['dt'])))
+        self.planner = Planner(self.problem, config, t_now=self._now(),
+                               start_outputs=p['start_outputs'] or None,
+                               start_velocity=p['start_velocity'] or None)
+        z0 = self.planner.row(self.planner.k_root)
+        L = self.problem.sym.layout
+        _, p_rank = pointwise(self.problem, z0[L.q], z0[L.v], z0[L.u])
+        self.realization = realization(p_rank, self.model.m)
+        self.next_replan = self._now() + self.replan_period
+        self.last_tick: float | None = None
+        self.goal_info = {'goal': 'none', 'goal_status': 'none', 'goal_note': '',
+                          'goal_latency_ms': 0.0}
+        self.level, self.message = 'ok', 'holding the start outputs'
+        self.published = 0
+        self.clock_latency = MessageLatency()   # /clock from the plant (sim time)
+        self.goals = GoalQueue(min_interval=p['min_goal_interval'])   # goalqueue.py
+        self.status_dirty, self.refusal_status_at = False, -math.inf
+        self.refusal_logged = (-math.inf, 0)    # (when, refusals not logged since)
+
+    def _make_io(self, p: dict) -> None:
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.pub_control = self.create_publisher(JointState, 'control', 10)
+        self.pub_state = self.create_publisher(JointState, 'predicted_state', 10)
+        self.pub_plan = self.create_publisher(JointTrajectory, 'plan', latched)
+        self.pub_control_plan = self.create_publisher(JointTrajectory, 'control_plan',
+                                                      latched)
+        self.pub_status = self.create_publisher(DiagnosticArray, 'feedforward/status',
+                                                latched)
+        # goals: a volatile reader for any sender, and a transient-local one that also
+        # gets what a latched sender (ul-inverse goal) published before this node had
+        # matched it (discovery can lag by seconds); a goal coming in on both readers
+        # is taken once (same content and source time)
+        self.seen: list[tuple[str, int]] = []
+        for durability in (DurabilityPolicy.VOLATILE, DurabilityPolicy.TRANSIENT_LOCAL):
+            qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=durability)
+            self.create_subscription(
+                JointTrajectory, 'desired_outputs', self.on_goal, qos,
+                event_callbacks=SubscriptionEventCallbacks(incompatible_qos=_ignore))
+        if self.sim:
+            self.create_subscription(ClockMsg, '/clock', self.on_clock,
+                                     QoSProfile(depth=10,
+                                                reliability=ReliabilityPolicy.RELIABLE))
+        else:
+            # wall clock: the control timer only publishes from a snapshot of the plan;
+            # replans and goals run in a worker thread, so that a long solve never
+            # delays a control message (the compiled kernel releases the GIL)
+            sys.setswitchinterval(GIL_SWITCH_S)
+            self.jobs: queue.Queue = queue.Queue()
+            self.snap = self.planner.snapshot()
+            self.worker = threading.Thread(target=self._work, name='planner', daemon=True)
+            self.worker.start()
+            self.create_timer(1.0 / p['publish_rate'], self.on_timer)
+        self.create_timer(1.0 / p['status_rate'], self.on_status_timer,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.create_timer(GOAL_POLL_S, self.on_goal_timer,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _declare_settings(self) -> dict:
+        return declare_settings(self, FEEDFORWARD)
+
+    # --- time ---------------------------------------------------------------------
+    def _now(self) -> float:
+        return self.axis.seconds(self.get_clock().now().nanoseconds)
+
+    def on_clock(self, msg, info) -> None:
+        self.clock_latency.add_info(info)
+        t = self.axis.seconds(msgs.stamp_ns(msg.clock))
+        if self.last_tick is not None and t <= self.last_tick:
+            if t == self.last_tick:     # the clock repeated (our answer may be lost)
+                self.publish_now(t)
+            return
+        self.last_tick = t
+        self.tick(t)
+
+    def on_timer(self) -> None:
+        t = self._now()
+        if t >= self.next_replan - 1e-9:
+            self.jobs.put(('replan', t))
+            self.next_replan = t + self.replan_period
+        k0, rows = self.snap
+        k = int(round(t / self.planner.dt))
+        self._publish_row(k, rows[min(max(k - k0, 0), len(rows) - 1)])
+
+    def _work(self) -> None:
+        """The planner's thread (wall clock): replans and goals, one at a time."""
+        while rclpy.ok():
+            try:
+                job = self.jobs.get(timeout=self.goals.wait_time(time.monotonic(), 0.2))
+            except queue.Empty:
+                job = ('due',)
+            try:
+                if job[0] == 'replan':
+                    self.replan(job[1])
+                self._solve_due()       # the newest of the goals taken so far
+            except Exception as exc:        # keep planning; say what happened
+                self.level, self.message = 'error', f'{type(exc).__name__}: {exc}'
+                self.get_logger().error(self.message)
+            self.snap = self.planner.snapshot()
+
+    def tick(self, t: float) -> None:
+        if t >= self.next_replan - 1e-9:
+            self.replan(t)
+            self.next_replan = t + self.replan_period
+        self.publish_now(t)
+
+    # --- callbacks: messages -> arrays -> core -> messages --------------------------
+    def on_goal(self, msg, info) -> None:
+        self._take_goal(msg, info)      # cheap, here; the solve: below or the thread
+        if self.sim:
+            self._solve_due()
+        elif self.jobs.empty():
+            self.jobs.put(('due',))     # wake the planner thread
+
+    def _take_goal(self, msg, info) -> None:
+        """A goal as it arrives: refused at once if unusable, else queued to be solved
+        (loop/goalqueue.py: cheap, so that a flood of goals never backs up)."""
+        received = time.perf_counter()
+        digest = msgs.goal_digest(msg)
+        key = (digest, int(info.get('source_timestamp', 0)) if isinstance(info, dict)
+               else id(msg))
+        if key in self.seen:
+            return                  # the same sample through the other reader
+        self.seen = (self.seen + [key])[-SEEN:]
+        if isinstance(info, dict) and info.get('source_timestamp') and \
+                info.get('received_timestamp'):   # sender -> middleware, wall clocks
+            self.goal_info['goal_transport_ms'] = \
+                (info['received_timestamp'] - info['source_timestamp']) / 1e6
+        try:
+            goal = check_goal(msgs.goal_from_msg(msg, self.axis), self.model.output_names,
+                              moving_end=self.planner.under_way)
+            gone = self.goals.push(Waiting(goal, (digest, received)))
+        except (GoalError, QueueFull) as exc:
+            self.goals.reject()         # (the planner's own counts: its thread)
+            self.planner.last_error = f'goal refused: {exc}'
+            self._refused(digest, exc, now=time.monotonic())
+            return
+        for w in gone:
+            self.get_logger().debug(f'goal {w.tag[0]} superseded by {digest}')
+
+    def on_goal_timer(self) -> None:
+        if self.sim:        # (wall clock: the planner thread comes back by itself)
+            self._solve_due()
+        if self.status_dirty:
+            self.publish_status()
+
+    def _solve_due(self) -> None:
+        """Solve the oldest waiting goal once min_goal_interval has passed."""
+        item = self.goals.pop(time.monotonic())
+        if item is not None:
+            try:
+                self._solve_goal(item)
+            finally:
+                self.goals.finished(time.monotonic())
+
+    def _refused(self, digest: str, exc: Exception, now: float | None = None) -> None:
+        """Status and log; with ``now`` (a refusal on arrival), refusals in a burst
+        share one status message (sent at once, or by on_goal_timer) and one log line
+        a second (logging costs ~1 ms in rclpy)."""
+        self.goal_info.update(goal=digest, goal_status='refused', goal_note=str(exc))
+        if now is None or now - self.refusal_logged[0] >= REFUSAL_LOG_S:
+            more = self.refusal_logged[1]
+            self.get_logger().error(f'goal {digest} refused: {exc}' + (
+                f' ({more} more refused since the last such line)' if more else ''))
+            self.refusal_logged = (now if now is not None else -math.inf, 0)
+        else:
+            self.refusal_logged = (self.refusal_logged[0], self.refusal_logged[1] + 1)
+        self.level, self.message = 'warn', f'goal refused: {exc}'
+        if now is not None and now - self.refusal_status_at < REFUSAL_STATUS_S:
+            self.status_dirty = True
+            return
+        self.refusal_status_at = now if now is not None else -math.inf
+        self.publish_status()
+
+    def _solve_goal(self, item) -> None:
+        digest, received = item.tag
+        t = self.last_tick if (self.sim and self.last_tick is not None) else self._now()
+        try:
+            report = self.planner.submit(item.goal, t)
+        except GoalError as exc:
+            self._refused(digest, exc)
+            return
+        self.publish_plan(t)
+        latency = 1e3 * (time.perf_counter() - received)
+        self.goal_info.update(goal=digest, goal_status='accepted', goal_note=report.note,
+                              goal_latency_ms=latency, goal_t_splice=report.t_splice,
+                              goal_t_first=report.t_first, goal_t_end=report.t_end)
+        self.level, self.message = 'ok', (
+            f'goal {digest} from t={report.t_splice:.6g} s, reaches its first point at '
+            f'{report.t_first:.6g} s, ends {report.t_end:.6g} s: {report.note}')
+        self.get_logger().info(self.message + f' (checked {report.check.steps} steps in '
+                               f'{1e3 * report.check.solve_time:.1f} ms)')
+        self.publish_status()
+
+    def replan(self, t: float) -> None:
+        report = self.planner.replan(t)
+        if not report.ok:
+            self.level, self.message = 'error', self.planner.last_error
+            self.get_logger().error(self.planner.last_error)
+            self.publish_status()
+        self.publish_plan(t)
+
+    def publish_now(self, t: float) -> None:
+        k = self.planner.grid_floor(t) if self.sim else int(round(t / self.planner.dt))
+        z = self.planner.row(k)
+        if not np.all(np.isfinite(z)):      # never published (the planner keeps none)
+            return
+        self._publish_row(k, z)
+
+    def _publish_row(self, k: int, z) -> None:
+        if not np.all(np.isfinite(z)):
+            return
+        L = self.problem.sym.layout
+        ns = self.axis.grid_ns(k)
+        self.pub_control.publish(msgs.joint_state(ns, self.model.u_names, effort=z[L.u]))
+        self.pub_state.publish(msgs.joint_state(ns, self.model.q_names, position=z[L.q],
+                                                velocity=z[L.v]))
+        self.published += 1
+
+    def publish_plan(self, t: float) -> None:
+        ks, rows = self.planner.window(t, self.stride)
+        L = self.problem.sym.layout
+        times = [self.axis.grid_ns(k) for k in ks]
+        self.pub_plan.publish(msgs.trajectory_msg(times[0], times, self.model.q_names,
+                                                  positions=rows[:, L.q],
+                                                  velocities=rows[:, L.v]))
+        self.pub_control_plan.publish(msgs.trajectory_msg(times[0], times,
+                                                          self.model.u_names,
+                                                          efforts=rows[:, L.u]))
+
+    def on_status_timer(self) -> None:
+        self.publish_status()
+
+    def publish_status(self) -> None:
+        self.status_dirty = False
+        s = self.planner.summary()
+        t = self.last_tick if self.sim else self._now()
+        t = t if t is not None else 0.0
+        values = {'system': self.model.name, 'method': self.planner.options.method,
+                  'dt': self.planner.dt, 'horizon': self.planner.config.horizon,
+                  'realization': self.realization, 't': t,
+                  'plan_end': self.planner.t_last, 'plan_lead_s': self.planner.t_last - t,
+                  'published': self.published, **s, **self.goal_info,
+                  **self.goals.counts()}
+        values['goals_refused'] = s['goals_refused'] + \
+            values['goals_refused_on_arrival']
+        if self.sim:        # how late the plant's ticks arrive (loop/latency.py)
+            values.update(self.clock_latency.summary('clock'))
+        w = self.planner.last_window
+        if w is not None:
+            values['last_window_steps'] = w.steps
+            values['last_window_us_per_step'] = w.us_per_step
+        self.pub_status.publish(msgs.status_msg(self.axis.ns(t), f'feedforward: '
+                                                f'{self.model.name}', self.level,
+                                                self.message, values))
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return node_main('feedforward', FeedforwardNode, FEEDFORWARD, argv,
+                     description='The feedforward node: inverse dynamics of the desired '
+                     'outputs, online.')
