@@ -1,4 +1,4 @@
-# aircraft defaults (MODELS.md section 5; Navion, Nelson: Flight Stability and Automatic
+# aircraft defaults (doc/models.md, aircraft; Navion, Nelson: Flight Stability and Automatic
 # Control, sea level, V0 = 53.64 m/s). Usable as --params for ul-inverse and as
 # --ros-args --params-file. control_forces: false is the inverse model (the control
 # surfaces make moments only, p = 2); true is the plant (CLde, CYdr included, p = 4). It is

@@ -1,4 +1,4 @@
-# elastic_arm defaults (MODELS.md section 2; Spong 1987 reduced model), links = 2.
+# elastic_arm defaults (doc/models.md, elastic_arm; Spong 1987 reduced model), links = 2.
 # For links = 1 use the scalars I, MgL, J, K instead (see config/elastic_arm_1link.yaml).
 /**:
   ros__parameters:

@@ -1,4 +1,4 @@
-# elastic_arm with one link: the flexible-joint benchmark (MODELS.md section 2).
+# elastic_arm with one link: the flexible-joint benchmark (doc/models.md, elastic_arm).
 /**:
   ros__parameters:
     system: elastic_arm

@@ -1,4 +1,4 @@
-# overhead_crane defaults (MODELS.md section 3; paper Fig. 3).
+# overhead_crane defaults (doc/models.md, overhead_crane; paper Fig. 3).
 # Usable as --params for ul-inverse and as --ros-args --params-file for the nodes.
 /**:
   ros__parameters:

@@ -1,4 +1,4 @@
-# rotary_crane defaults (MODELS.md section 4; paper Fig. 4).
+# rotary_crane defaults (doc/models.md, rotary_crane; paper Fig. 4).
 # Usable as --params for ul-inverse and as --ros-args --params-file for the nodes.
 /**:
   ros__parameters:

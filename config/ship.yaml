@@ -1,11 +1,11 @@
-# ship defaults (MODELS.md section 6; Clarke, Gedling & Hine 1983 linear manoeuvring model,
+# ship defaults (doc/models.md, ship; Clarke, Gedling & Hine 1983 linear manoeuvring model,
 # after Fossen). Usable as --params for ul-inverse and as --ros-args --params-file.
 /**:
   ros__parameters:
     system: ship
     L: 50.0             # m, length between perpendiculars
     B: 7.0              # m, beam
-    draft: 5.0          # m, draft (T in the formulas of MODELS.md)
+    draft: 5.0          # m, draft (T in the formulas of doc/models.md)
     Cb: 0.7             # block coefficient
     rho: 1025.0         # kg/m^3, water density
     T_surge: 50.0       # s, surge time constant

@@ -1,4 +1,4 @@
-# two_mass defaults (MODELS.md section 1; paper Fig. 1, eq. 4.3).
+# two_mass defaults (doc/models.md, two_mass; paper Fig. 1, eq. 4.3).
 # Usable as --params for ul-inverse and as --ros-args --params-file for the nodes.
 /**:
   ros__parameters:

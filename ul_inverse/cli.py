@@ -1,4 +1,4 @@
-"""ul-inverse: the command line (INTERFACES.md). Every error is one line on stderr."""
+"""ul-inverse: the command line (doc/interfaces.md). Every error is one line on stderr."""
 from __future__ import annotations
 
 import argparse
@@ -138,7 +138,7 @@ def cmd_solve(args) -> int:
     summary = (f'{PROG}: {model.name} {result.method} dt={result.dt:g}: {result.status}, '
                f'{len(result.t) - 1} steps, {result.counters.newton_iterations / steps:.2f} '
                f'Newton iterations/step, {elapsed * 1e6 / steps:.1f} us/step')
-    if not result.success:     # one line: the reason (INTERFACES.md), not the summary too
+    if not result.success:     # one line: the reason (doc/interfaces.md), not the summary too
         where = f'; the part solved up to then is in {written}' if written and out else ''
         raise CliError(f'{result.message}{where}', 1)
     print(summary, file=sys.stderr)

@@ -9,17 +9,17 @@ is its marker id.
 
 The world frame (``world``, z up):
 
-* cranes, two_mass, elastic_arm: the frame of MODELS.md as it is (x, y horizontal, z up).
+* cranes, two_mass, elastic_arm: the frame of doc/models.md as it is (x, y horizontal, z up).
   The elastic arm moves in the world x-z plane: its plane's x is world x, its plane's y
   (up, against gravity) is world z.
-* ship and aircraft (NED earth axes x north, y east, z down in MODELS.md): ENU, as REP-103
+* ship and aircraft (NED earth axes x north, y east, z down in doc/models.md): ENU, as REP-103
   has it for world-fixed frames: world = (east, north, up) = (y, x, -z) of NED. A body's
   orientation in the world is ``NED_TO_WORLD @ R(phi, theta, psi)`` with ``R`` the
   3-2-1 rotation body (forward-right-down) -> NED of the aircraft model (``Rz(psi)`` for
   the ship); ``NED_TO_WORLD`` is a proper rotation (det +1).
 
 Where the model places something (payload, suspension point, link ends, output point P,
-CG), the part is exactly there: the formulas are those of MODELS.md, written again in
+CG), the part is exactly there: the formulas are those of doc/models.md, written again in
 numpy (the tests compare them with ``Problem.Phi``). Everything else (rails, mast, hull
 outline, airframe) is a sketch with sizes picked here (module constants), scaled by the
 parameters where the model has a size (link lengths, ship L and B, span and chord).
@@ -47,7 +47,7 @@ LINK = (0.25, 0.45, 0.75, 1.0)
 HULL = (0.20, 0.25, 0.35, 1.0)
 WHITE = (0.92, 0.92, 0.92, 1.0)
 
-G = 9.81                    # m/s^2 (MODELS.md)
+G = 9.81                    # m/s^2 (doc/models.md)
 PATH_WIDTH = 0.02           # line width of the desired path, as a share of the machine size
 NED_TO_WORLD = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 
@@ -545,7 +545,7 @@ class Machine:
         return self.sketch.outputs(self.context, y)
 
     def outputs(self, q: Any) -> np.ndarray:
-        """The outputs Phi(q) (m,), from the formulas of MODELS.md (numpy)."""
+        """The outputs Phi(q) (m,), from the formulas of doc/models.md (numpy)."""
         return np.asarray(self.sketch.phi(self.context, np.asarray(q, dtype=float).ravel()),
                           dtype=float)
 

@@ -1,4 +1,4 @@
-# The built-in overhead_crane (MODELS.md section 3) written in the model-file format:
+# The built-in overhead_crane (doc/models.md, overhead_crane) written in the model-file format:
 # test_modelfile checks that both give the same solution, and the benchmark their speed.
 name: overhead_crane_file
 coordinates: [s1, s2, l, theta1, theta2]

@@ -3,7 +3,7 @@
 A model is data plus one function. The data: the names of the coordinates q (n), the
 velocities v (n), the inputs u (m) and the outputs (m), and the parameters with defaults and
 units. The function, ``equations(s)``, receives CasADi symbols and returns, as CasADi SX
-expressions (Blajer & Kolodziejczyk 2008, eqs. 3.1-3.2, with the input sign of MODELS.md):
+expressions (Blajer & Kolodziejczyk 2008, eqs. 3.1-3.2, with the input sign of doc/models.md):
 
     ======  =============  =======================================================
     name    shape          meaning

@@ -11,7 +11,7 @@ A solver is a stepper plus a driver (as in scipy.integrate):
   5.3) and 'bdf2'..'bdf4' (same DAE, higher order; index-3 BDF, Brenan-Campbell-Petzold).
 * ``solve`` is the driver: consistent start, the whole trajectory, a ``Result``.
 
-Consistent start (METHOD.md): at rest (all derivatives 1..8 of gamma vanish at t0), the
+Consistent start (doc/method.md): at rest (all derivatives 1..8 of gamma vanish at t0), the
 history is the static equilibrium Q(q, 0, u) = 0, Phi(q) = gamma(t0). Otherwise the history
 is made by a run-in: the same method runs over [t0 - T, t0] (T = 0.1 s, at least 30 steps)
 along the Taylor polynomial of gamma at t0 (degree 8), starting from a consistent point

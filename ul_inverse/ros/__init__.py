@@ -1,4 +1,4 @@
-"""ROS 2 nodes: thin adapters between topics and the numerical core (STYLE.md point 1).
+"""ROS 2 nodes: thin adapters between topics and the numerical core.
 
 Each node module has ``main(argv: list[str]) -> int``; the shared start-up, spin loop and
 shutdown live in :mod:`ul_inverse.ros.common`. Importing this package does not import

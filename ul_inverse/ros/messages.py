@@ -1,4 +1,4 @@
-"""Messages <-> arrays, for the nodes of the loop (INTERFACES.md, Topics).
+"""Messages <-> arrays, for the nodes of the loop (doc/interfaces.md, Topics).
 
 Times: ROS stamps are integer nanoseconds here; the planner works in seconds relative to a
 fixed origin (``TimeAxis``) so that grid times k dt stay exact in floating point.

@@ -1,6 +1,6 @@
 """``ul-inverse record [-o BAG] [TOPIC ...]``: the recorder node (name ``recorder``).
 
-Subscribes, as their publishers appear, to the loop's topics (INTERFACES.md §Topics;
+Subscribes, as their publishers appear, to the loop's topics (doc/interfaces.md, Topics;
 relative names resolve in the node's namespace) or to the topics given, and writes each
 message's bytes as received into an MCAP bag (:class:`~ul_inverse.bag.BagWriter`):
 receive time as log time, the publisher's source time as publish time. Stops on
@@ -37,7 +37,7 @@ from .common import StopFlag, make_executor, ros_session, spin, spin_for, split_
 
 PROG = 'ul-inverse record'
 NODE_NAME = 'recorder'
-# the loop's topics (INTERFACES.md §Topics), relative so that namespaces apply
+# the loop's topics (doc/interfaces.md, Topics), relative so that namespaces apply
 DEFAULT_TOPICS: tuple[str, ...] = (
     'desired_outputs', 'control', 'predicted_state', 'plan', 'control_plan', 'joint_states',
     'outputs', 'applied_control', 'feedforward/status', 'plant/status', 'visualization',

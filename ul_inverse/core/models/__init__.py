@@ -1,4 +1,4 @@
-"""The built-in systems of MODELS.md, and the look-up of a system by name or model file."""
+"""The built-in systems of doc/models.md, and the look-up of a system by name or model file."""
 from __future__ import annotations
 
 from typing import Any, Mapping

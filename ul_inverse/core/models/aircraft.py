@@ -1,6 +1,6 @@
 """aircraft: rigid aircraft in prescribed trajectory flight, Navion data (paper Fig. 5).
 
-MODELS.md section 5. Flat Earth, NED earth axes, body axes forward-right-down, Euler angles
+doc/models.md, aircraft. Flat Earth, NED earth axes, body axes forward-right-down, Euler angles
 3-2-1. q = [x, y, z, phi, theta, psi], v = [u, v, w, p, q, r] body velocities and rates,
 u = [delta_a, delta_e, delta_r, T]. The kinematics are q' = A(q) v (the rotation for the
 position, the Euler-rate matrix for the angles); the dynamics are the Newton-Euler equations
@@ -63,7 +63,7 @@ PARAMETERS = (
     Parameter('Cnda', -0.0035, '1/rad', ''),
     Parameter('Cndr', -0.072, '1/rad', ''),
     Parameter('delta_max', 0.5, 'rad', 'control surface deflection limit (aileron, elevator, '
-              'rudder; about 29 deg, added here: MODELS.md gives none)'),
+              'rudder; about 29 deg, added here: doc/models.md gives none)'),
     Parameter('control_forces', False, '', 'false: inverse model (control surfaces make '
               'moments only); true: the plant, CLde and CYdr included'),
 )
@@ -88,7 +88,7 @@ def euler_rates(phi: Any, theta: Any) -> Any:
 
 
 def aerodynamics(p: Mapping[str, Any], vlin: Any, omega: Any, u: Any) -> tuple[Any, Any]:
-    """Aerodynamic force and moment in body axes (MODELS.md section 5)."""
+    """Aerodynamic force and moment in body axes (doc/models.md, aircraft)."""
     da, de, dr = u[0], u[1], u[2]
     V = ca.sqrt(ca.fmax(ca.sumsqr(vlin), V_MIN ** 2))
     alpha = ca.atan2(vlin[2], vlin[0])

@@ -1,6 +1,6 @@
 """overhead_crane: girder, trolley, drum and a point payload on a rope (paper Fig. 3).
 
-World frame x, y horizontal, z up (MODELS.md section 3). The girder (mass m_g) runs along x
+World frame x, y horizontal, z up (doc/models.md, overhead_crane). The girder (mass m_g) runs along x
 on rails at height 0 and carries the trolley (m_t), which runs along the girder in y; the
 rope hangs from the trolley and is wound on a drum (inertia J_w, radius rho). Coordinates
 q = [s1, s2, l, theta1, theta2]: girder and trolley positions, rope length, rope angles.

@@ -1,6 +1,6 @@
 """rotary_crane: a slewing jib, a radial trolley, drum and a point payload (paper Fig. 4).
 
-World frame x, y horizontal, z up (MODELS.md section 4). The jib (inertia J_b) slews about
+World frame x, y horizontal, z up (doc/models.md, rotary_crane). The jib (inertia J_b) slews about
 the vertical z axis through the origin; the trolley (m_t) moves radially on the jib at
 height 0; the rope hangs from the trolley, wound on a drum (J_w, rho) as for the overhead
 crane. Coordinates q = [phi, s, l, theta1, theta2]; with e_r = [cos phi, sin phi, 0],

@@ -1,6 +1,6 @@
 """ship: linear manoeuvring model of Clarke et al. (1983), after Fossen (paper Fig. 6).
 
-MODELS.md section 6. q = [x, y, psi] (north, east, heading), v = [u, v, r] body velocities
+doc/models.md, ship. q = [x, y, psi] (north, east, heading), v = [u, v, r] body velocities
 (surge, sway, yaw rate), u = [delta, T] (rudder angle, propeller thrust). The kinematics are
 q' = A(q) v with A the rotation about the vertical; the dynamics M v' + N(U) v = tau(u, U),
 with M not symmetric (added mass Yrdot != Nvdot) and the damping N(U) and the rudder forces
@@ -40,7 +40,7 @@ X_H = -1.0               # position of the hull's share of the rudder force x_H 
 PARAMETERS = (
     Parameter('L', 50.0, 'm', 'length between perpendiculars'),
     Parameter('B', 7.0, 'm', 'beam'),
-    Parameter('draft', 5.0, 'm', 'draft (T in the formulas of MODELS.md)'),
+    Parameter('draft', 5.0, 'm', 'draft (T in the formulas of doc/models.md)'),
     Parameter('Cb', 0.7, '', 'block coefficient'),
     Parameter('rho', 1025.0, 'kg/m^3', 'water density'),
     Parameter('T_surge', 50.0, 's', 'surge time constant: Xu = -(m - Xudot)/T_surge'),
@@ -52,7 +52,7 @@ PARAMETERS = (
 
 def hull(L: Any, B: Any, T: Any, Cb: Any, rho: Any) -> dict[str, Any]:
     """Mass, added mass and the damping derivatives per unit speed (Clarke 1983, prime
-    system made dimensional as in MODELS.md). Works on floats and on CasADi symbols."""
+    system made dimensional as in doc/models.md). Works on floats and on CasADi symbols."""
     m = rho * Cb * L * B * T
     S = math.pi * (T / L) ** 2
     h = 0.5 * rho
