@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ul_inverse.bag.reader import BagReader
-from ul_inverse.demo import _decoder
+from ul_inverse.app.demo import _decoder
 
 PREFIX = 'ulix'                     # namespaces: ulix-<pid>-<tag>-a, -b, -r
 NET_AB = '10.231.71'                # the two hosts on one link: .1 (A) and .2 (B)

@@ -7,7 +7,7 @@ import numpy as np
 
 from ul_inverse.core.models import get_model
 from ul_inverse.core.solver import Problem
-from ul_inverse.demo import Scenario, read_run, run_loop, tracking
+from ul_inverse.app.demo import Scenario, read_run, run_loop, tracking
 
 
 def loop_run(sc: Scenario, folder: Path, name: str = 'run', **kw):

@@ -1,6 +1,6 @@
 """Shared by the test_reliability_* files: helper processes and what they measured.
 
-Run as a script inside a loop's domain (``Loop.start`` runs ``python -m ul_inverse.cli``,
+Run as a script inside a loop's domain (``Loop.start`` runs ``python -m ul_inverse.app.cli``,
 so the tests start these with ``subprocess`` and the loop's environment):
 
     python test/reliability_support.py flood SPEC_JSON    goals at a fixed rate
@@ -254,10 +254,10 @@ def start_helper(kind: str, spec: dict[str, Any], env: dict[str, str], log: Path
 
 
 def start_cli(args: list[str], env: dict[str, str], log: Path) -> subprocess.Popen:
-    """``python -m ul_inverse.cli ARGS`` with ``env``, output in ``log``."""
+    """``python -m ul_inverse.app.cli ARGS`` with ``env``, output in ``log``."""
     env = dict(env, PYTHONPATH=str(ROOT) + os.pathsep + env.get('PYTHONPATH', ''))
     out = open(log, 'w')
-    proc = subprocess.Popen([sys.executable, '-m', 'ul_inverse.cli', *args], stdout=out,
+    proc = subprocess.Popen([sys.executable, '-m', 'ul_inverse.app.cli', *args], stdout=out,
                             stderr=subprocess.STDOUT, env=env, start_new_session=True)
     out.close()
     return proc

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from ul_inverse import animate
+from ul_inverse.app import animate
 from ul_inverse.bag import BagWriter, Topic
 from ul_inverse.bag.cdr import encode_joint_state
 from ul_inverse.bag.results import write_result_mcap
@@ -79,7 +79,7 @@ def test_the_gif_has_one_frame_per_1_over_fps_seconds(crane_bag, tmp_path):
 
 
 def test_max_frames_caps_the_frames_spread_over_the_run(crane_bag, tmp_path, capsys):
-    from ul_inverse.cli import main
+    from ul_inverse.app.cli import main
     out = tmp_path / 'capped.gif'
     assert main(['animate', str(crane_bag), '-o', str(out), '--fps', '30',
                  '--max-frames', '3', *FAST]) == 0

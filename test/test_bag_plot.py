@@ -1,4 +1,4 @@
-"""ul_inverse.bag.plot: a PNG of desired vs actual outputs, inputs and states."""
+"""ul_inverse.app.bagplot: a PNG of desired vs actual outputs, inputs and states."""
 from __future__ import annotations
 
 from types import SimpleNamespace
@@ -8,7 +8,7 @@ import pytest
 
 from ul_inverse.bag import BagError, BagWriter, Topic
 from ul_inverse.bag.cdr import encode_joint_state
-from ul_inverse.bag.plot import collect, plot_bag
+from ul_inverse.app.bagplot import collect, plot_bag
 from ul_inverse.bag.reader import BagReader
 from ul_inverse.bag.results import write_result_mcap
 

@@ -14,7 +14,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from ul_inverse.cli import main
+from ul_inverse.app.cli import main
 from ul_inverse.core.files import InputError, read_params, read_trajectory
 from ul_inverse.core.model import ModelError
 from ul_inverse.core.modelfile import load_model_file

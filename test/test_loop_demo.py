@@ -13,7 +13,7 @@ pytestmark = pytest.mark.ros
 def test_the_demo_runs_the_crane_loop_and_leaves_a_bag_and_a_plot(tmp_path):
     env = dict(os.environ, UL_INVERSE_BAGS=str(tmp_path / 'bags'))
     start = time.monotonic()
-    proc = subprocess.run([sys.executable, '-m', 'ul_inverse.cli', 'demo'], env=env,
+    proc = subprocess.run([sys.executable, '-m', 'ul_inverse.app.cli', 'demo'], env=env,
                           capture_output=True, text=True, timeout=120)
     elapsed = time.monotonic() - start
     print(proc.stdout, proc.stderr[-2000:])

@@ -3,7 +3,7 @@ goal ("start now") arrives; the plan is spliced where it is."""
 import numpy as np
 import pytest
 
-from ul_inverse.demo import scenario, tracking
+from ul_inverse.app.demo import scenario, tracking
 from loop_support import all_finite, loop_run
 
 pytestmark = pytest.mark.ros

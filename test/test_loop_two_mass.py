@@ -4,7 +4,7 @@ time (lockstep), the plant with a +10 % parameter error and an initial output of
 import numpy as np
 import pytest
 
-from ul_inverse.demo import scenario
+from ul_inverse.app.demo import scenario
 from loop_support import all_finite, loop_run, rms_after
 
 pytestmark = pytest.mark.ros

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from ul_inverse.bag.plot import _decoders, accepted_goals, collect, goal_digest
+from ul_inverse.app.bagplot import _decoders, accepted_goals, collect, goal_digest
 from ul_inverse.bag.reader import BagReader
 
 pytestmark = pytest.mark.ros
@@ -19,7 +19,7 @@ pytestmark = pytest.mark.ros
 @pytest.fixture(scope='module')
 def demo_bag(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp('demo')
-    done = subprocess.run([sys.executable, '-m', 'ul_inverse.cli', 'demo', 'two_mass',
+    done = subprocess.run([sys.executable, '-m', 'ul_inverse.app.cli', 'demo', 'two_mass',
                            '--out', str(out)], capture_output=True, text=True, timeout=180,
                           env=dict(os.environ))
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
@@ -54,7 +54,7 @@ def test_the_goal_the_feedforward_accepted_is_the_desired_one(demo_bag):
 
 def test_plot_writes_the_png_of_a_loop_bag(demo_bag, tmp_path):
     png = tmp_path / 'run.png'
-    done = subprocess.run([sys.executable, '-m', 'ul_inverse.cli', 'plot', str(demo_bag),
+    done = subprocess.run([sys.executable, '-m', 'ul_inverse.app.cli', 'plot', str(demo_bag),
                            '-o', str(png)], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == str(png) and 'does not decode' not in done.stderr

@@ -1,4 +1,4 @@
-"""ul_inverse.viz and ul_inverse.ros.markers: the machines are drawn where their models
+"""ul_inverse.loop.drawing and ul_inverse.ros.markers: the machines are drawn where their models
 put them, and every marker array is complete, with stable ids and no stale markers."""
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from ul_inverse import viz
+from ul_inverse.loop import drawing as viz
 from ul_inverse.core.models import get_model
 from ul_inverse.core.solver import Problem
 
@@ -231,7 +231,7 @@ def test_quaternions_rotate_like_their_matrices(seed):
 def test_viz_imports_no_ros():
     import subprocess
     import sys
-    code = ('import sys, ul_inverse.viz; bad = [m for m in sys.modules if m.startswith('
+    code = ('import sys, ul_inverse.loop.drawing; bad = [m for m in sys.modules if m.startswith('
             '("rclpy", "visualization_msgs", "matplotlib"))]; print(bad); sys.exit(bool(bad))')
     assert subprocess.run([sys.executable, '-c', code]).returncode == 0
 

@@ -7,6 +7,7 @@ point and the field, and ``goal_shape`` is the motion it describes (on time_from
 """
 from __future__ import annotations
 
+import hashlib
 import math
 from dataclasses import dataclass
 from typing import Any, Sequence
@@ -124,3 +125,18 @@ def goal_shape(goal: Goal, free_ends: bool = False) -> Any:
         return Hold(y[0], t0=t[0])
     return Sampled(t, y, goal.velocities, goal.accelerations,
                    rest_ends=goal.velocities is None and not free_ends)
+
+
+def goal_digest(msg: Any) -> str:
+    """A short digest of a goal message's content (names, stamp, times, values), from an
+    rclpy message or any decoded one: the feedforward's status names the last goal by it,
+    so that a sender (or a bag's reader) can see whether that goal was taken."""
+    def ns(t: Any) -> int:
+        return int(t.sec) * 1_000_000_000 + int(t.nanosec)
+    h = hashlib.sha1()
+    h.update(repr(([str(n) for n in msg.joint_names], ns(msg.header.stamp))).encode())
+    for p in msg.points:
+        h.update(repr((ns(p.time_from_start), [float(x) for x in p.positions],
+                       [float(x) for x in p.velocities],
+                       [float(x) for x in p.accelerations])).encode())
+    return h.hexdigest()[:12]

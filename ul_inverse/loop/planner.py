@@ -30,8 +30,8 @@ models with a ``steady_motion`` such as the ship and the aircraft) hold steady s
 motion instead of rest: gamma(t) = y0 + y0' (t - t0), the bank angle held. A goal may then
 end in motion (it is continued at its final velocity, accelerations 0 there) or at rest (only
 where the model can rest: ``analysis.can_rest``; the aircraft cannot), and a goal of
-positions only is the quintic spline through them as ``solve`` reads a file (free ends, not
-at rest). A vehicle cannot wait for a goal: one whose first point is "now" but not exactly
+positions only is the curve through them as ``solve`` reads a file (free ends, not at
+rest). A vehicle cannot wait for a goal: one whose first point is "now" but not exactly
 where the plan is is first blended into as it runs (a Join to where the goal is
 ``transition_time`` later), and a transition is timed from when the steady motion passes the
 first point. A window that fails goes on straight at the current velocity instead of

@@ -10,7 +10,7 @@ started: SIGINT, then SIGTERM, then SIGKILL, each by its own pid.
 another (emulated) host (test/test_cross_host.py); ``ip netns exec`` execs the command, so
 the pid is still the node's own.
 
-No ROS import here: the processes are ``python -m ul_inverse.cli <subcommand> ...``.
+No ROS import here: the processes are ``python -m ul_inverse.app.cli <subcommand> ...``.
 """
 from __future__ import annotations
 
@@ -149,12 +149,12 @@ class Loop:
         self._lock.close()
 
     def start(self, name: str, args: Sequence[str]) -> Proc:
-        """Start ``python -m ul_inverse.cli ARGS`` as ``name`` (its log: <log_dir>/<name>.log)."""
+        """Start ``python -m ul_inverse.app.cli ARGS`` as ``name`` (its log: <log_dir>/<name>.log)."""
         if name in self.procs and self.procs[name].running():
             raise LoopError(f'{name} is already running')
         log = self.log_dir / f'{name}.log'
         out = open(log, 'w')
-        cmd = [*self.prefix(name), self.python, '-m', 'ul_inverse.cli',
+        cmd = [*self.prefix(name), self.python, '-m', 'ul_inverse.app.cli',
                *[str(a) for a in args]]
         out.write('$ ' + ' '.join(cmd) + '\n')
         out.flush()

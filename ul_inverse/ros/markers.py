@@ -11,7 +11,7 @@ cycle::
     # in on_plan (optional), the desired path through the plan's coordinates (N, n):
     self.markers.set_planned_path(a['positions'])
 
-The parts come from ``ul_inverse.viz.Machine``. Every array is complete: one marker per
+The parts come from ``ul_inverse.loop.drawing.Machine``. Every array is complete: one marker per
 part, the same ids (a part's index) in the namespace of the system (the model's name) in
 every array, all with action ADD; the first array starts with one DELETEALL, so that
 markers of an earlier run on the topic go. The desired path (``set_desired_path`` with
@@ -31,7 +31,7 @@ from geometry_msgs.msg import Point
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from ..viz import Machine, Part, quaternion
+from ..loop.drawing import Machine, Part, quaternion
 
 FRAME = 'world'
 TOPIC = 'visualization'

@@ -5,7 +5,6 @@ fixed origin (``TimeAxis``) so that grid times k dt stay exact in floating point
 """
 from __future__ import annotations
 
-import hashlib
 import math
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
@@ -16,7 +15,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from ..loop.goals import Goal, GoalError
+from ..loop.goals import Goal, GoalError, goal_digest
 
 NS = 1_000_000_000
 STATUS_LEVEL = {'ok': DiagnosticStatus.OK, 'warn': DiagnosticStatus.WARN,
@@ -111,19 +110,6 @@ def goal_msg(names: Sequence[str], time_from_start: Sequence[float], positions: 
         msg.points.append(pt)
     return msg
 
-
-def goal_digest(msg: JointTrajectory) -> str:
-    """A short digest of a goal's content (names, stamp, times, values): the status names
-    the last goal by it, so that a sender can see whether its goal was taken."""
-    h = hashlib.sha1()
-    h.update(repr((list(msg.joint_names), stamp_ns(msg.header.stamp))).encode())
-    for p in msg.points:
-        h.update(repr((stamp_ns(p.time_from_start), list(p.positions), list(p.velocities),
-                       list(p.accelerations))).encode())
-    return h.hexdigest()[:12]
-
-
-# --- states and plans ------------------------------------------------------------------
 
 def joint_state(ns: int, names: Sequence[str], *, position: Any = None, velocity: Any = None,
                 effort: Any = None) -> JointState:

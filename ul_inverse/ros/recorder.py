@@ -313,7 +313,7 @@ def start_recording(output: str | os.PathLike | None = None, topics: Sequence[st
     ``extra_args`` e.g. ``['--ros-args', '-r', '__ns:=/robot']``. Stop it with
     :meth:`Recording.stop`.
     """
-    cmd = [sys.executable, '-m', 'ul_inverse.cli', 'record', *topics]
+    cmd = [sys.executable, '-m', 'ul_inverse.app.cli', 'record', *topics]
     if output is not None:
         cmd += ['-o', os.fspath(output)]
     cmd += list(extra_args)

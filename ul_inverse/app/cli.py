@@ -21,10 +21,10 @@ class CliError(Exception):
 
 def load_problem(system: str, params_file: str | None, *, compiled: bool | None = None):
     """Model and Problem for SYSTEM with the overrides of a parameter file."""
-    from .core.files import read_params
-    from .core.models import get_model
-    from .core.solver import Problem
-    from .loop.settings import node_setting_names
+    from ..core.files import read_params
+    from ..core.models import get_model
+    from ..core.solver import Problem
+    from ..loop.settings import node_setting_names
     overrides: dict[str, Any] = read_params(params_file) if params_file else {}
     node_settings = node_setting_names()
     structural = {k: overrides[k] for k in ('links',) if k in overrides}
@@ -41,15 +41,15 @@ def load_problem(system: str, params_file: str | None, *, compiled: bool | None 
 
 
 def _trajectory(model, path: str):
-    from .core.files import read_trajectory
+    from ..core.files import read_trajectory
     data = read_trajectory(path, model.output_names)
     return data.trajectory()
 
 
 def cmd_analyze(args) -> int:
-    from .core.analysis import analyze_states, rank_condition_message
-    from .core.solver import Options, solve
-    from .paths import example_name, example_trajectory
+    from ..core.analysis import analyze_states, rank_condition_message
+    from ..core.solver import Options, solve
+    from ..paths import example_name, example_trajectory
     model, problem = load_problem(args.system, args.params)
     example = example_trajectory(example_name(model))
     traj_path = args.trajectory or (str(example) if example else None)
@@ -89,8 +89,8 @@ def _rest_to_analyze(model, problem):
     degenerate rest (a rope of length 0) is reported as such, not as a structure outside the
     method's class."""
     import numpy as np
-    from .core.analysis import fmt
-    from .core.solver import steady_state
+    from ..core.analysis import fmt
+    from ..core.solver import steady_state
     m = model.m
     if model.rest_outputs is not None:
         y0 = np.asarray(model.rest_outputs, dtype=float)
@@ -117,11 +117,11 @@ def _rest_to_analyze(model, problem):
 
 
 def cmd_solve(args) -> int:
-    from .core.solver import Options, solve
+    from ..core.solver import Options, solve
     model, problem = load_problem(args.system, args.params)
     traj = _trajectory(model, args.trajectory)
     options = Options(dt=args.dt, method=args.method)
-    from .core.analysis import check_rank_condition
+    from ..core.analysis import check_rank_condition
     problem_msg = check_rank_condition(problem, traj.derivative(traj.t0, 0)[0],
                                        traj.derivative(traj.t0, 1)[0])
     if problem_msg:
@@ -151,9 +151,9 @@ def _partial_name(path: str) -> str:
 
 
 def write_result(path: str | None, model, result) -> str | None:
-    from .core.files import write_result_csv
+    from ..core.files import write_result_csv
     if path is not None and path.endswith('.mcap'):
-        from .bag.results import write_result_mcap
+        from ..bag.results import write_result_mcap
         write_result_mcap(path, model, result)
         return path
     if path is None:
@@ -180,9 +180,9 @@ def _delegate(module: str) -> Callable[[Sequence[str]], int]:
 
 # subcommands implemented in their own modules, each with main(argv) -> int
 DELEGATED = {
-    'demo': 'demo',
-    'plot': 'plot',
-    'animate': 'animate',
+    'demo': 'app.demo',
+    'plot': 'app.plot',
+    'animate': 'app.animate',
     'replay': 'ros.replay',
     'record': 'ros.recorder',
     'recorder': 'ros.recorder',
@@ -194,7 +194,7 @@ DELEGATED = {
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .core.solver import DEFAULT_METHOD, METHODS
+    from ..core.solver import DEFAULT_METHOD, METHODS
     parser = argparse.ArgumentParser(prog=PROG, description='Inverse dynamics of underactuated '
                                      'systems in partly specified motion (servo-constraints).')
     sub = parser.add_subparsers(dest='command', metavar='COMMAND')
@@ -236,10 +236,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:
         return 0
     except Exception as exc:    # every user-facing failure is one line
-        from .core.files import InputError
-        from .core.model import ModelError
-        from .core.solver import SolveError
-        from .bag.errors import BagError
+        from ..core.files import InputError
+        from ..core.model import ModelError
+        from ..core.solver import SolveError
+        from ..bag.errors import BagError
         if isinstance(exc, (InputError, ModelError, SolveError, BagError)):
             print(f'{PROG}: {exc}', file=sys.stderr)
             return 2

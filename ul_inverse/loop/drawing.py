@@ -3,7 +3,7 @@
 Pure geometry (numpy only; no ROS, no matplotlib): :class:`Machine` turns a coordinate
 vector q into a fixed, ordered tuple of :class:`Part` (spheres, boxes, cylinders, line
 strips, point lists) with sizes and colours. ``ul_inverse.ros.markers`` turns the parts
-into a ``visualization_msgs/MarkerArray`` (RViz, Foxglove), ``ul_inverse.animate`` into
+into a ``visualization_msgs/MarkerArray`` (RViz, Foxglove), ``ul_inverse.app.animate`` into
 matplotlib frames. The same parts in the same order for every q of a system: a part's index
 is its marker id.
 

@@ -2,7 +2,7 @@
 
 Everything comes from the bag (decoded with its own schemas, no ROS needed):
 
-* the machine, drawn by ``ul_inverse.viz`` from ``joint_states`` (an offline solve's
+* the machine, drawn by ``ul_inverse.loop.drawing`` from ``joint_states`` (an offline solve's
   bag: ``predicted_state``), in 3-D (cranes, aircraft) or in its plane (two_mass and the
   elastic arm from the side, the ship from above);
 * the desired path: Phi of the ``plan`` positions (as spliced by the feedforward), else
@@ -97,8 +97,8 @@ def _unique(t: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def detect_system(names: Sequence[str], custom: dict[str, str] | None) -> tuple[str, int | None]:
     """(system, links) from a solve bag's custom data or the joint names of the states."""
-    from .core.models import SYSTEMS, get_model
-    from .core.model import ModelError
+    from ..core.models import SYSTEMS, get_model
+    from ..core.model import ModelError
     custom = custom or {}
     candidates: list[tuple[str, int | None]] = []
     for system in SYSTEMS:
@@ -123,9 +123,9 @@ def detect_system(names: Sequence[str], custom: dict[str, str] | None) -> tuple[
 def load_run(bag: str | Path, *, system: str | None = None, params: str | None = None,
              links: int | None = None) -> Run:
     """The run recorded in ``bag`` (see the module docstring for what is taken from where)."""
-    from .bag.plot import collect
-    from .bag.reader import BagReader
-    from .viz import Machine
+    from .bagplot import collect
+    from ..bag.reader import BagReader
+    from ..loop.drawing import Machine
     with BagReader(bag) as reader:
         series = collect(reader)
         meta = reader.rosbag2_metadata() or {}
@@ -187,8 +187,8 @@ def _desired(series: dict[str, Any], machine: Any) -> tuple[np.ndarray, np.ndarr
 def _model(system: str, params: str | None, links: int | None) -> tuple[Any, dict]:
     """The model and the parameter overrides of the file (names it does not know, such
     as node settings, are left out)."""
-    from .core.files import read_params
-    from .core.models import get_model
+    from ..core.files import read_params
+    from ..core.models import get_model
     overrides = dict(read_params(params)) if params else {}
     structural = {'links': links} if links else {}
     structural.update({k: overrides[k] for k in ('links',) if k in overrides})
@@ -235,7 +235,7 @@ class Scene:
 
 
 def build_scene(run: Run, frames: np.ndarray) -> Scene:
-    from .viz import Machine
+    from ..loop.drawing import Machine
     probe = Machine(run.model, run.params)
     path = probe.output_points(run.yd) if len(run.yd) else np.zeros((0, 3))
     trace = probe.output_points(run.y) if len(run.y) else np.zeros((0, 3))
@@ -470,7 +470,7 @@ def _setup_machine_axes(ax: Any, run: Run, scene: Scene, fig: Any) -> float:
 
 
 def _draw_static_machine(ax: Any, view: str, scene: Scene) -> Any:
-    from .viz import PATH, PAYLOAD
+    from ..loop.drawing import PATH, PAYLOAD
     clip = {'axlim_clip': True} if scene.follow else {}
 
     def plot(p: np.ndarray, *args: Any, **kw: Any) -> list:

@@ -67,7 +67,7 @@ def scenario(system: str, links: int | None = None) -> Scenario:
         return Scenario(system, to=(0.8, -0.5), duration=3.0,
                         plant_params={'m': [1.1, 1.1]}, initial_offset=(0.1, 0.0), links=2,
                         note='link masses +10 %, link 1 0.1 rad off at start')
-    from .paths import example_trajectory
+    from ..paths import example_trajectory
     if system == 'ship':
         # under way at 3 m/s: the lane change at 3 -> 4 m/s; slow dynamics, so 10 ms steps
         return Scenario(system, file=str(example_trajectory(system)),
@@ -112,7 +112,7 @@ def _stamp(msg) -> float:
 
 def read_run(bag: str | Path, model) -> dict[str, Any]:
     """The loop's topics of a bag as arrays in the model's name order, by stamp."""
-    from .bag.reader import BagReader
+    from ..bag.reader import BagReader
     decode = _decoder()
     wanted = {'/control': ('u', 'effort'), '/applied_control': ('u', 'effort'),
               '/predicted_state': ('q', 'position', 'velocity'),
@@ -247,8 +247,8 @@ def run_loop(sc: Scenario, bag: Path, *, sim_duration: float | None = None,
     clock starts) and ``extra_goals`` ((wall delay, goal arguments) once it runs); returns
     when the plant has simulated ``sim_duration`` s and everything has stopped. ``env``
     and ``wrap`` go to :class:`ul_inverse.loop.Loop` (e.g. the processes on two hosts)."""
-    from .loop.processes import Loop, LoopError, ros_args
-    from .core.models import get_model
+    from ..loop.processes import Loop, LoopError, ros_args
+    from ..core.models import get_model
     model = get_model(sc.system, {'links': sc.links} if sc.links else {})
     goal_args = ['goal', sc.system, '--at', repr(goal_at), '--wait', '--timeout', '30']
     if sc.links:
@@ -257,7 +257,7 @@ def run_loop(sc: Scenario, bag: Path, *, sim_duration: float | None = None,
         goal_args += ['--to', *[repr(float(x)) for x in sc.to], '--duration', repr(sc.duration)]
         goal_end = goal_at + sc.duration
     else:
-        from .core.files import read_trajectory
+        from ..core.files import read_trajectory
         data = read_trajectory(sc.file, model.output_names)
         goal_args += ['--file', sc.file]
         goal_end = goal_at + float(data.t[-1] - data.t[0])
@@ -274,7 +274,7 @@ def run_loop(sc: Scenario, bag: Path, *, sim_duration: float | None = None,
         pl['initial_offset'] = [float(x) for x in sc.initial_offset]
     ff = {**ff, **{k: v for k, v in sc.ff_params.items() if k not in ff}}
     if sc.file and 'start_outputs' not in ff:
-        from .core.files import read_trajectory
+        from ..core.files import read_trajectory
         data = read_trajectory(sc.file, model.output_names)
         y0, yd0 = data.y[0], file_start_velocity(data)
         if yd0 is not None:
@@ -297,7 +297,7 @@ def run_loop(sc: Scenario, bag: Path, *, sim_duration: float | None = None,
 def _run(loop, sc: Scenario, bag: Path, goal_args: list[str], early_goals, extra_goals,
          ff: dict, pl: dict, timeout: float, sim_duration: float) -> 'RunResult':
     """The processes of ``run_loop`` in ``loop``, in order; the run's result."""
-    from .loop.processes import LoopError, ros_args
+    from ..loop.processes import LoopError, ros_args
     t_start = time.monotonic()
     # the recorder on the wall clock: its graph polling runs on its node clock, which
     # under use_sim_time stands still until the plant's clock runs
@@ -340,7 +340,7 @@ def _run(loop, sc: Scenario, bag: Path, goal_args: list[str], early_goals, extra
 def _accepted(loop, name: str, timeout: float = 45.0) -> None:
     """Until the goal process ``name`` reports its goal accepted (it stays on a little
     longer for the recorder); LoopError if it is refused or ends without."""
-    from .loop.processes import LoopError
+    from ..loop.processes import LoopError
     if not loop.wait_for_log(name, 'accepted:', timeout):
         raise LoopError(f'{name} was not accepted:\n{loop.tail(name)}')
 
@@ -348,7 +348,7 @@ def _accepted(loop, name: str, timeout: float = 45.0) -> None:
 def file_start_velocity(data) -> np.ndarray | None:
     """The rates at the first row of a trajectory file (as the goal reads it), or None where
     it starts at rest; rates below 1e-9 of the largest are taken as 0."""
-    from .core.trajectory import derivatives_at
+    from ..core.trajectory import derivatives_at
     traj = data.trajectory()
     yd = derivatives_at(traj, traj.t0, 1)[1]
     top = float(np.max(np.abs(yd)))
@@ -363,9 +363,9 @@ def status_summary(run: dict[str, Any]) -> dict[str, str]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     from .cli import CliError
-    from .core.model import ModelError
-    from .core.models import get_model
-    from .paths import bags_dir
+    from ..core.model import ModelError
+    from ..core.models import get_model
+    from ..paths import bags_dir
     parser = argparse.ArgumentParser(prog='ul-inverse demo', description=__doc__.split('\n')[0])
     parser.add_argument('system', nargs='?', default=None,
                         help=f'the machine (default {DEFAULT_SYSTEM}, or {FALLBACK_SYSTEM} '
@@ -384,7 +384,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         sc = scenario(system, args.links)
     except ValueError as exc:
         raise CliError(str(exc)) from exc
-    from .core.solver import Problem
+    from ..core.solver import Problem
     model = get_model(system, {'links': sc.links} if sc.links else {})
     problem = Problem(model)
     out = Path(args.out) if args.out else bags_dir()
@@ -392,7 +392,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     stamp = time.strftime('%Y%m%d-%H%M%S')
     bag = out / f'{name}-{stamp}.mcap'
     print(f'demo: {system}: {sc.note}; recording {bag}', flush=True)
-    from .loop.processes import LoopError
+    from ..loop.processes import LoopError
     try:
         res = run_loop(sc, bag)
     except LoopError as exc:

@@ -11,7 +11,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('bag')
     parser.add_argument('-o', '--out')
     args = parser.parse_args(argv)
-    from .bag.plot import plot_bag
+    from .bagplot import plot_bag
     out = plot_bag(args.bag, args.out)
     print(out)
     return 0

@@ -15,7 +15,6 @@ the earliest time plotted. Desired outputs: the goals the feedforward accepted (
 from __future__ import annotations
 
 import bisect
-import hashlib
 import os
 import sys
 from collections import defaultdict
@@ -23,8 +22,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable
 
-from .errors import BagError
-from .reader import BagReader
+from ..bag.errors import BagError
+from ..bag.reader import BagReader
+from ..loop.goals import goal_digest
 
 PLOTTED = ('desired_outputs', 'plan', 'outputs', 'control', 'applied_control', 'joint_states',
            'predicted_state')
@@ -112,19 +112,6 @@ class _Decoder:
                       f'({type(exc).__name__}: {exc}); skipping such messages',
                       file=sys.stderr)
             return None
-
-
-def goal_digest(msg: Any) -> str:
-    """:func:`ul_inverse.ros.messages.goal_digest` of a decoded goal (any decoder)."""
-    def ns(t: Any) -> int:
-        return int(t.sec) * 1_000_000_000 + int(t.nanosec)
-    h = hashlib.sha1()
-    h.update(repr(([str(n) for n in msg.joint_names], ns(msg.header.stamp))).encode())
-    for p in msg.points:
-        h.update(repr((ns(p.time_from_start), [float(x) for x in p.positions],
-                       [float(x) for x in p.velocities],
-                       [float(x) for x in p.accelerations])).encode())
-    return h.hexdigest()[:12]
 
 
 def accepted_goals(reader: BagReader, decoders: dict) -> set[str] | None:
