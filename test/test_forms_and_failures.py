@@ -46,7 +46,7 @@ def cubic_output_model() -> Model:
         return Equations(M=eq.M, Q=eq.Q, Phi=ca.vertcat(s.q[1] ** 3))
     return Model(name='cubic', q_names=base.q_names, v_names=base.v_names,
                  u_names=base.u_names, output_names=('s3',), parameters=base.parameters,
-                 equations=equations, nominal=lambda p, y0=None: np.array([0.5, 1.0]))
+                 equations=equations, nominal=lambda p, y0=None, yd=None: np.array([0.5, 1.0]))
 
 
 def test_a_singular_constraint_part_way_stops_with_the_time_and_keeps_the_solved_part():

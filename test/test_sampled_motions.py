@@ -53,12 +53,13 @@ def test_the_default_method_at_1_ms_is_within_0_3_percent_first_row_included(nam
 
 @pytest.mark.parametrize('spacing', (1e-3, 10e-3), ids=('samples1ms', 'samples10ms'))
 @pytest.mark.parametrize('name', [n for n, c in CASES.items() if c.hold])
-def test_after_a_hold_the_error_is_the_one_the_method_makes_at_the_c4_join(name, spacing):
-    """A hold followed by a rest-to-rest move is C4 where they meet (u' jumps): every method
-    is first order there, with the motion given analytically as well."""
+def test_after_a_hold_the_method_restarts_at_rest_and_keeps_its_order(name, spacing):
+    """A hold followed by a rest-to-rest move is C4 where they meet (u' jumps): the solver
+    restarts there from the equilibrium along the move's continuation, so bdf4 stays fourth
+    order (it was first order there: 1.1e-3 .. 3.9e-3 at 1 ms); measured 2.2e-9 .. 2.4e-8,
+    2.1e-7 with samples 10 ms apart (the interpolation of the crane move)."""
     err, first, _ = errors(name, spacing, 1e-3, 'bdf4')
-    exact_motion, _, _ = errors(name, None, 1e-3, 'bdf4')
-    assert err <= exact_motion + FLOOR          # measured 1.1e-3 (two_mass) .. 3.9e-3 (crane)
+    assert err <= 1e-6
     assert first <= 1e-9                        # the rest start itself is exact (measured
                                                 # 2.6e-10: the equilibrium's own rounding)
 
@@ -121,13 +122,13 @@ def test_positions_only_10_ms_apart_from_motion_are_accurate_to_1e_4():
     assert np.max(positions_only('overhead_crane_heavy_in_motion', 10e-3)) <= 5e-5
 
 
-def test_positions_only_1_ms_apart_after_a_hold_are_as_accurate_as_the_method():
-    """A hold in the positions is recognised as rest (the start is exact); 1 ms apart the
-    smoothing of their rounding adds 2e-4 to the method's own 1.1e-3 at the C4 join."""
+def test_positions_only_1_ms_apart_after_a_hold_start_exactly_and_stay_within_0_4_percent():
+    """A hold in the positions is recognised as rest (the start is exact); where the move
+    leaves it, positions alone do not say exactly when: the method is not restarted there
+    and is first order at that join (measured 1.3e-3)."""
     err = positions_only('two_mass_rest_to_rest_after_a_hold', 1e-3)
-    exact_motion, _, _ = errors('two_mass_rest_to_rest_after_a_hold', None, 1e-3, 'bdf4')
     assert err[0] <= 1e-8
-    assert np.max(err) <= exact_motion + 6e-4
+    assert np.max(err) <= 4e-3
 
 
 def test_rounded_samples_are_not_followed_into_their_noise():

@@ -46,6 +46,8 @@ EPS = np.finfo(float).eps
 SMOOTHING_RATE = 300.0   # rad/s (~50 Hz): omega_c of the smoothing within rounding
 END_SPAN = 0.1           # s, samples used to estimate an end's missing derivatives (>= 6)
 POSITIONS_END_DEGREE = 6 # degree of that fit where only positions are given
+HOLD_ROUNDING = 4.0      # positions alone: equal within this many roundings
+HOLD_SAMPLES = 3         # positions alone: this many equal samples in a row are a hold
 REST_SPAN = 0.02         # s, positions alone: equal within rounding this long = at rest
 JET_SPAN = 0.1           # s, half-width of the fit behind ``jet``'s derivatives 5..8
 JET_SAMPLES = 8          # at least this many samples in that fit
@@ -128,9 +130,11 @@ class Sampled:
             out[(t < self.t0) | (t > self.t_end)] = 0.0
         return out
 
-    def jet(self, t: float, upto: int) -> np.ndarray:
+    def jet(self, t: float, upto: int, side: int = 0) -> np.ndarray:
         """(upto + 1, m): derivatives 0..4 of the curve at t, 5..upto from a polynomial fit
-        of its gamma'' over t +- JET_SPAN (clipped to the samples' interval)."""
+        of the samples within JET_SPAN of t; ``side`` +1 (-1): of those at or after (before)
+        t only (where the motion leaves (reaches) a rest at t, the fit must not straddle
+        the join)."""
         tt = np.array([min(max(float(t), self.t0), self.t_end)])
         d = np.vstack([self.derivative(tt, k) for k in range(min(upto, ORDERS - 1) + 1)])
         if not self.t0 <= float(t) <= self.t_end:
@@ -138,9 +142,10 @@ class Sampled:
             return np.vstack([d, np.zeros((max(upto - ORDERS + 1, 0), self.m))])
         if upto < ORDERS:
             return d
-        return np.vstack([d, self._high_derivatives(float(t), d, upto)])
+        return np.vstack([d, self._high_derivatives(float(t), d, upto, side)])
 
-    def _high_derivatives(self, t: float, d: np.ndarray, upto: int) -> np.ndarray:
+    def _high_derivatives(self, t: float, d: np.ndarray, upto: int, side: int = 0
+                          ) -> np.ndarray:
         """Derivatives 5..upto at t: a least-squares polynomial through the samples within
         JET_SPAN of t (at least JET_SAMPLES of them), of the data minus the curve's Taylor
         polynomial of order 4 at t (so that the fit holds only the small remainder)."""
@@ -149,9 +154,13 @@ class Sampled:
             # samples this far apart: the curve's own derivatives hold no rounding noise
             # (and a fit through a few far samples would be another curve)
             return np.vstack([self.derivative(np.array([t]), k) for k in range(ORDERS, upto + 1)])
-        near = np.argsort(np.abs(self.t - t), kind='stable')
-        count = max(int(np.count_nonzero(np.abs(self.t - t) <= JET_SPAN)), JET_SAMPLES)
-        idx = np.sort(near[:min(count, len(self.t))])
+        dist = np.abs(self.t - t)
+        if side:
+            dist = np.where(side * (self.t - t) >= -1e-12 * max(1.0, abs(t)), dist, np.inf)
+        near = np.argsort(dist, kind='stable')
+        count = max(int(np.count_nonzero(dist <= JET_SPAN)), JET_SAMPLES)
+        count = min(count, int(np.count_nonzero(np.isfinite(dist))))
+        idx = np.sort(near[:count])
         S = max(float(np.max(np.abs(self.t[idx] - t))), 1e-300)
         s = (self.t[idx] - t) / S
         degree = min(JET_DEGREE, self.given * len(idx) - 1)
@@ -175,6 +184,29 @@ class Sampled:
             coef, *_ = np.linalg.lstsq(np.vstack(rows), np.concatenate(rhs), rcond=None)
             for k in range(ORDERS, min(upto, degree) + 1):
                 out[k - ORDERS, j] = coef[k - ORDERS] * math.factorial(k) / S ** k
+        return out
+
+    def rests(self) -> list[tuple[float, float]]:
+        """Intervals [t_a, t_b] where the curve is at rest to the 4th derivative, every output
+        at once: runs of stops joined by holds (a single stop: t_a = t_b). Positions alone
+        place a hold's end only to within the rounding of the first moving samples, and
+        their derivatives beyond the 4th are noise: none (the method is not restarted)."""
+        if self.given == 1:
+            return []
+        D = self.D
+        stop = np.all(D[:, 1:] == 0.0, axis=(1, 2))
+        hold = np.all(np.abs(np.diff(D[:, 0], axis=0)) <= REST_ROUNDING * self.rounding[0],
+                      axis=1)                                       # (N-1,)
+        out, i, N = [], 0, len(self.t)
+        while i < N:
+            if not stop[i]:
+                i += 1
+                continue
+            j = i
+            while j + 1 < N and stop[j + 1] and hold[j]:
+                j += 1
+            out.append((float(self.t[i]), float(self.t[j])))
+            i = j + 1
         return out
 
     def at_rest(self, t: float) -> bool:
@@ -231,8 +263,10 @@ def node_derivatives(t: np.ndarray, given: list[np.ndarray], rounding: np.ndarra
         # the 4th derivative there (a waypoint at rest, not a turning point of a spline)
         stop = np.all([np.abs(a) <= REST_ROUNDING * r for a, r in
                        zip(given[1:], rounding[1:])], axis=0)          # (N, m)
-        D[:, 1:] = np.where(stop[:, None, :], 0.0, D[:, 1:])
-        hard[:, 1:] |= stop[:, None, :]
+    else:
+        stop = _holds(given[0], rounding[0])
+    D[:, 1:] = np.where(stop[:, None, :], 0.0, D[:, 1:])
+    hard[:, 1:] |= stop[:, None, :]
     for end, at_rest in zip((0, -1), rest):
         if at_rest:
             D[end, 1:] = 0.0
@@ -248,6 +282,27 @@ def node_derivatives(t: np.ndarray, given: list[np.ndarray], rounding: np.ndarra
             E[:, :, j] = _smoothing_correction(t, D[:, :, j], hard[:, :, j], len(given),
                                                rounding[:, j], rough)
     return D, E
+
+
+def _holds(y: np.ndarray, rounding: np.ndarray) -> np.ndarray:
+    """(N, m): positions alone, the samples of runs of at least HOLD_SAMPLES equal ones
+    (within HOLD_ROUNDING roundings: a move that starts at rest to the 4th order already
+    leaves that within a sample or two): a hold, at rest to the 4th derivative there."""
+    same = np.abs(np.diff(y, axis=0)) <= HOLD_ROUNDING * rounding            # (N-1, m)
+    stop = np.zeros(y.shape, dtype=bool)
+    for j in range(y.shape[1]):
+        i = 0
+        while i < len(same):
+            if not same[i, j]:
+                i += 1
+                continue
+            k = i
+            while k < len(same) and same[k, j]:
+                k += 1
+            if k - i + 1 >= HOLD_SAMPLES:
+                stop[i:k + 1, j] = True
+            i = k
+    return stop
 
 
 def _gradient(a: np.ndarray, t: np.ndarray) -> np.ndarray:

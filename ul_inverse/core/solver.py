@@ -547,7 +547,12 @@ class StartError(RuntimeError):
 
 def solve(problem: Problem, traj: Trajectory, options: Options | None = None, *,
           t_end: float | None = None) -> Result:
-    """Inverse simulation of ``traj`` from its start to ``t_end`` (default: its end)."""
+    """Inverse simulation of ``traj`` from its start to ``t_end`` (default: its end).
+
+    Where the motion comes to rest or leaves it (a hold in a trajectory file: the
+    trajectory's ``rests()``), the solution is the static equilibrium exactly, and the
+    method restarts there (``restart_state``): u' jumps at such a join, which would cost
+    BDF-k its order for k steps."""
     options = options or Options()
     t0 = traj.t0
     t_end = traj.t_end if t_end is None else t_end
@@ -569,16 +574,73 @@ def solve(problem: Problem, traj: Trajectory, options: Options | None = None, *,
                            f'{mg.meaning} ({mg.name} = {value:.4g})', t0, np.array([t0]),
                            np.zeros((0, L.nz)), np.zeros(0, int), Counters())
     stepper = InverseStepper(problem, options, start.state)
-    t, z, out = stepper.advance(traj, steps)
-    times = np.concatenate([[t0], t[:out.steps]])
-    rows = np.vstack([start.z0, z[:out.steps]])
-    iters = np.concatenate([[0], out.iters[:out.steps]])
-    if out.status == STATUS_OK:
-        return _result(problem, options, 'success', f'solved {steps} steps', None, times, rows,
-                       iters, stepper.counters)
-    status = 'infeasible' if stepper.infeasible else 'failed'
-    return _result(problem, options, status, stepper.message, stepper.t_fail, times, rows,
-                   iters, stepper.counters)
+    counters = stepper.counters
+    times, rows, iters = [np.array([t0])], [start.z0[None]], [np.zeros(1, int)]
+    done = 0
+    for k, event in restarts(traj, t0, steps, options.dt) + [(steps, None)]:
+        t, z, out = stepper.advance(traj, k - done)
+        times.append(t[:out.steps])
+        rows.append(z[:out.steps])
+        iters.append(out.iters[:out.steps])
+        if out.status != STATUS_OK:
+            status = 'infeasible' if stepper.infeasible else 'failed'
+            return _result(problem, options, status, stepper.message, stepper.t_fail,
+                           np.concatenate(times), np.vstack(rows), np.concatenate(iters),
+                           counters)
+        done = k
+        if event is not None:
+            state, z_k = restart_state(problem, traj, options, t0 + k * options.dt, event)
+            rows[-1][-1] = z_k
+            stepper = InverseStepper(problem, options, state)
+            stepper.counters = counters
+    return _result(problem, options, 'success', f'solved {steps} steps', None,
+                   np.concatenate(times), np.vstack(rows), np.concatenate(iters), counters)
+
+
+def restarts(traj: Trajectory, t0: float, steps: int, dt: float
+             ) -> list[tuple[int, tuple[str, float]]]:
+    """(step, ('arrive' | 'leave', time)): the grid steps inside the trajectory's rests where
+    it comes to rest (the first step at or after the arrival) or leaves it (the last step at
+    or before the departure); one per step, a departure before an arrival."""
+    rests = getattr(traj, 'rests', None)
+    if rests is None:
+        return []
+    out: dict[int, tuple[str, float]] = {}
+    for ta, tb in rests():
+        ka = int(math.ceil((ta - t0) / dt - 1e-9))
+        kb = int(math.floor((tb - t0) / dt + 1e-9))
+        if kb < ka:
+            continue                # no step inside the rest
+        if 0 < ka < steps:
+            out.setdefault(ka, ('arrive', ta))
+        if 0 < kb < steps:
+            out[kb] = ('leave', tb)
+    return sorted(out.items())
+
+
+def restart_state(problem: Problem, traj: Trajectory, options: Options, t_k: float,
+                  event: tuple[str, float]) -> tuple[State, np.ndarray]:
+    """The history at the grid time t_k inside a rest, and the solution row there (the
+    static equilibrium): at rest behind it after an arrival; before a departure at t_b,
+    the run-in along the Taylor continuation of the motion that follows (as at a start
+    that leaves rest)."""
+    kind, t_b = event
+    d = derivatives_at(traj, t_b, JOIN_ORDER, side=1)     # the motion's side of the join
+    q, _, u = steady_state(problem, d[0], np.zeros_like(d[0]), direction=first_motion(d))
+    rest = rest_state(problem, options, t_k, q, u)
+    if kind == 'arrive':
+        return rest, rest.zp[0].copy()
+    steps = RUN_IN_REST_STEPS
+    ts = t_k - steps * options.dt
+    continuation = Taylor(t_b, d, t_start=ts)
+    ds = derivatives_at(continuation, ts, 0)
+    qs, _, us = steady_state(problem, ds[0], np.zeros_like(ds[0]), direction=first_motion(d))
+    run_in = InverseStepper(problem, options, rest_state(problem, options, ts, qs, us))
+    _, _, out = run_in.advance(continuation, steps, check_margins=False)
+    if out.status != STATUS_OK:         # keep the plain rest history
+        return rest, rest.zp[0].copy()
+    run_in.state.t = t_k
+    return run_in.state, rest.zp[0].copy()
 
 
 def _result(problem, options, status, message, t_fail, t, rows, iters, counters) -> Result:

@@ -29,6 +29,7 @@ import numpy as np
 
 MAX_ORDER = 8      # highest derivative any trajectory answers
 JOIN_ORDER = 8     # derivatives matched by Join at both ends
+REST_TOL = 1e-12   # derivatives below this (relative to 1 + |gamma|): at rest
 
 
 class Trajectory(Protocol):
@@ -39,12 +40,13 @@ class Trajectory(Protocol):
     def derivative(self, t: np.ndarray, order: int) -> np.ndarray: ...
 
 
-def derivatives_at(traj: Trajectory, t: float, upto: int = MAX_ORDER) -> np.ndarray:
+def derivatives_at(traj: Trajectory, t: float, upto: int = MAX_ORDER, side: int = 0
+                   ) -> np.ndarray:
     """(upto + 1, m): gamma, gamma', ... at the single time t (the trajectory's ``jet``
-    where it has one)."""
+    where it has one; ``side`` +1 / -1: as seen from after / before t, where t is a join)."""
     jet = getattr(traj, 'jet', None)
     if jet is not None:
-        return jet(float(t), upto)
+        return jet(float(t), upto, side)
     return np.vstack([traj.derivative(np.array([t]), k)[0] for k in range(upto + 1)])
 
 
@@ -175,8 +177,26 @@ class Piecewise:
     def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
         return piecewise_derivative(self.starts, self.pieces, t, order)
 
-    def jet(self, t: float, upto: int) -> np.ndarray:
-        return derivatives_at(self.pieces[piece_index(self.starts, t)], t, upto)
+    def jet(self, t: float, upto: int, side: int = 0) -> np.ndarray:
+        i = piece_index(self.starts, t)
+        if side < 0 and i > 0 and t <= self.starts[i]:
+            i -= 1                              # the piece that ends at t
+        return derivatives_at(self.pieces[i], t, upto, side)
+
+    def rests(self) -> list[tuple[float, float]]:
+        """The Hold pieces whose neighbours join them at rest to the 4th derivative, as
+        intervals [t_a, t_b] (see ``solver.restarts``)."""
+        out = []
+        for i, piece in enumerate(self.pieces):
+            if not isinstance(piece, Hold):
+                continue
+            ta = self.starts[i]
+            tb = self.starts[i + 1] if i + 1 < len(self.pieces) else math.inf
+            before = self.pieces[i - 1] if i else None
+            after = self.pieces[i + 1] if i + 1 < len(self.pieces) else None
+            if all(p is None or _rest_at(p, t) for p, t in ((before, ta), (after, tb))):
+                out.append((ta, tb))
+        return out
 
     def spliced(self, t_s: float, starts: Sequence[float], pieces: Sequence) -> 'Piecewise':
         """This sequence until t_s, then ``pieces`` (the first starting at t_s)."""
@@ -200,8 +220,8 @@ class Shifted:
     def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
         return self.traj.derivative(self._local(np.asarray(t, dtype=float)), order)
 
-    def jet(self, t: float, upto: int) -> np.ndarray:
-        return derivatives_at(self.traj, float(self._local(np.array([t]))[0]), upto)
+    def jet(self, t: float, upto: int, side: int = 0) -> np.ndarray:
+        return derivatives_at(self.traj, float(self._local(np.array([t]))[0]), upto, side)
 
     def _local(self, t: np.ndarray) -> np.ndarray:
         tt = t - self.shift
@@ -222,8 +242,14 @@ class OnGrid:
         k = np.round(np.asarray(t, dtype=float) / self.dt)
         return self.traj.derivative(k * self.dt, order)
 
-    def jet(self, t: float, upto: int) -> np.ndarray:
-        return derivatives_at(self.traj, round(t / self.dt) * self.dt, upto)
+    def jet(self, t: float, upto: int, side: int = 0) -> np.ndarray:
+        return derivatives_at(self.traj, round(t / self.dt) * self.dt, upto, side)
+
+
+def _rest_at(traj: Trajectory, t: float) -> bool:
+    """Derivatives 1..4 of ``traj`` vanish at t (relative to 1 + |gamma|)."""
+    d = derivatives_at(traj, t, 4)
+    return bool(np.all(np.abs(d[1:]) <= REST_TOL * (1.0 + np.max(np.abs(d[0])))))
 
 
 def piece_index(starts: Sequence[float], t: float) -> int:
