@@ -6,6 +6,8 @@ from pathlib import Path
 
 import pytest
 from mcap.reader import make_reader
+from mcap.records import Chunk
+from mcap.stream_reader import StreamReader
 
 from ul_inverse.bag import BagExistsError, BagFormatError, BagReader, BagWriter, QosProfile, Topic
 from ul_inverse.bag.cdr import encode_joint_state
@@ -22,16 +24,18 @@ def message(i: int) -> bytes:
     return encode_joint_state(T0 + i * MS, ['a'], [float(i)])
 
 
-def killed_bag(tmp_path: Path, chunks: int = 5) -> tuple[Path, list[int]]:
+def killed_bag(tmp_path: Path, chunks: int = 5, compression: str = '') -> tuple[Path, list[int]]:
     """A bag as a SIGKILL leaves it after ``chunks`` flushes (plus a pending half chunk);
     also the file size after each flush."""
     path = tmp_path / 'open.mcap'
-    writer = BagWriter(path, options=WriterOptions(flush_messages=PER_CHUNK))
+    messages = [message(i) for i in range(chunks * PER_CHUNK + PER_CHUNK // 2)]
+    writer = BagWriter(path, options=WriterOptions(flush_messages=PER_CHUNK, flush_period=1e9,
+                                                   compression=compression))
     cid = writer.add_topic(Topic('/control', JOINT_STATE,
                                  (QosProfile(durability='transient_local'),), 'RIHS01_x'))
     sizes = []
-    for i in range(chunks * PER_CHUNK + PER_CHUNK // 2):
-        writer.write(cid, message(i), T0 + i * MS)
+    for i, data in enumerate(messages):
+        writer.write(cid, data, T0 + i * MS)
         if (i + 1) % PER_CHUNK == 0:
             sizes.append(os.path.getsize(path))
     killed = tmp_path / 'killed.mcap'
@@ -61,6 +65,13 @@ def test_a_killed_bag_gets_back_every_flushed_message(tmp_path):
     assert result.messages == 5 * PER_CHUNK
     assert indices(result.output) == list(range(5 * PER_CHUNK))
     assert result.read_bytes == sizes[-1] == result.source_bytes
+
+
+def test_a_killed_lz4_bag_gets_back_every_flushed_message(tmp_path):
+    killed, sizes = killed_bag(tmp_path, compression='lz4')
+    result = recover(cut(killed, sizes[3] + 20), tmp_path / 'fixed.mcap')
+    assert indices(result.output) == list(range(4 * PER_CHUNK))
+    assert result.chunks == 4 and 'cut off' in result.stopped
 
 
 def test_a_chunk_cut_in_the_middle_is_left_out_and_the_ones_before_kept(tmp_path):
@@ -107,6 +118,27 @@ def test_the_recovered_bag_keeps_types_qos_and_hashes_and_has_a_summary(tmp_path
         assert reader.rosbag2_metadata()['message_count'] == 5 * PER_CHUNK
     with AnyReader([result.output]) as reader:
         assert reader.message_count == 5 * PER_CHUNK
+
+
+def test_a_bag_of_another_writer_with_zstd_chunks_is_read_too(tmp_path):
+    """rosbags writes rosbag2's storage-compressed MCAP (zstd chunks); mcap's reader needs
+    zstandard for those, recover takes backports.zstd where that is missing."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
+    from ul_inverse.bag.cdr import typestore
+    writer = Writer(tmp_path / 'other', version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+    with writer:
+        conn = writer.add_connection('/control', JOINT_STATE, typestore=typestore())
+        for i in range(20):
+            writer.write(conn, T0 + i * MS, message(i))
+    source = tmp_path / 'other' / 'other.mcap'
+    with open(source, 'rb') as f:
+        assert {r.compression for r in StreamReader(f, emit_chunks=True).records
+                if isinstance(r, Chunk)} == {'zstd'}
+    result = recover(source, tmp_path / 'fixed.mcap')
+    assert result.complete_source and result.chunks >= 1
+    assert indices(result.output) == list(range(20))
 
 
 def test_recover_never_overwrites(tmp_path):

@@ -1,13 +1,12 @@
-"""ul_inverse.bag.schemas, qos, yamlcpp, metadata: the text rosbag2 writes and reads."""
+"""ul_inverse.bag.schemas, qos, metadata: the text rosbag2 writes and reads."""
 from __future__ import annotations
 
 import pytest
 import yaml
 
-from ul_inverse.bag import yamlcpp
 from ul_inverse.bag.metadata import BagSummary, Topic, bag_metadata_node, serialized_metadata
 from ul_inverse.bag.qos import (INFINITE, QosProfile, QosTime, dump_profiles, for_playback,
-                                for_subscription, parse_profiles)
+                                for_subscription, parse_profiles, yaml_text)
 from ul_inverse.bag.schemas import (SEPARATOR, generated_msg_text, message_definition,
                                     msg_dependencies, msg_file_text, normalize_type, type_hash)
 
@@ -90,8 +89,18 @@ ROSBAG2_QOS_TEXT = (
     '  avoid_ros_namespace_conventions: false')
 
 
-def test_offered_qos_profiles_are_written_as_rosbag2_jazzy_writes_them():
-    assert dump_profiles([QosProfile()]) == ROSBAG2_QOS_TEXT
+def test_offered_qos_profiles_read_as_what_rosbag2_jazzy_writes():
+    """The same YAML nodes, keys in the same order (the layout is PyYAML's, not yaml-cpp's:
+    rosbag2 parses any YAML), and the same profiles for rosbags' parser."""
+    from rosbags.rosbag2.metadata import parse_qos
+    ours = dump_profiles([QosProfile()])
+    assert yaml.safe_load(ours) == yaml.safe_load(ROSBAG2_QOS_TEXT)
+    assert list(yaml.safe_load(ours)[0]) == list(yaml.safe_load(ROSBAG2_QOS_TEXT)[0])
+    assert parse_qos(ours) == parse_qos(ROSBAG2_QOS_TEXT)
+
+
+def test_no_profiles_are_an_empty_yaml_list():
+    assert dump_profiles([]) == '[]' and parse_profiles('[]') == ()
 
 
 def test_offered_qos_profiles_round_trip():
@@ -145,15 +154,13 @@ def test_rclpy_profiles_convert_both_ways():
 
 # --- YAML and the rosbag2 metadata record ------------------------------------------------
 
-def test_yaml_is_laid_out_like_yaml_cpp():
-    doc = {'a': 1, 'b': {'c': ''}, 'd': [{'e': None, 'f': True}], 'g': [], 'h': 'x y'}
-    assert yamlcpp.dump(doc) == ('a: 1\nb:\n  c: ""\nd:\n  - e: ~\n    f: true\ng:\n  []\n'
-                                 'h: "x y"')
-
-
-def test_strings_that_read_as_other_types_are_quoted():
-    assert [yamlcpp.scalar(s) for s in ('true', '12', '1e3', 'null', '/a/b_c')] == [
-        '"true"', '"12"', '"1e3"', '"null"', '/a/b_c']
+def test_yaml_text_reads_back_as_the_same_values_in_key_order():
+    doc = {'z': 1, 'b': {'c': ''}, 'd': [{'e': None, 'f': True}], 'g': [], 'h': 'x y',
+           'strings': ['true', '12', '1e3', 'null', '~', 'yes', '/a/b_c', 'ä', '- x', 'a: b'],
+           'long': 'w ' * 100}
+    text = yaml_text(doc)
+    assert yaml.safe_load(text) == doc and list(yaml.safe_load(text)) == list(doc)
+    assert not text.endswith('\n') and len(text.splitlines()) == 20     # none folded
 
 
 def test_serialized_metadata_parses_back_to_the_same_mapping():

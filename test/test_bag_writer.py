@@ -28,12 +28,13 @@ def joint_state(i: int) -> bytes:
 
 def write_bag(path: Path, n: int = 50, topics: tuple[str, ...] = ('/control', '/joint_states'),
               **options) -> BagWriter:
+    messages = [joint_state(i) for i in range(n)]
     writer = BagWriter(path, options=WriterOptions(**options) if options else None)
     ids = [writer.add_topic(Topic(t, JOINT_STATE, (QosProfile(),), type_hash(JOINT_STATE)))
            for t in topics]
-    for i in range(n):
+    for i, data in enumerate(messages):
         for cid in ids:
-            writer.write(cid, joint_state(i), T0 + i * MS)
+            writer.write(cid, data, T0 + i * MS)
     writer.close()
     return writer
 
@@ -172,10 +173,12 @@ def test_lz4_chunks_are_read_back(tmp_path):
 
 def test_flushed_messages_are_on_disk_while_the_writer_is_still_open(tmp_path):
     """What a SIGKILL would leave: everything flushed is recoverable from a copy."""
-    writer = BagWriter(tmp_path / 'open.mcap', options=WriterOptions(flush_messages=25))
+    messages = [joint_state(i) for i in range(110)]
+    writer = BagWriter(tmp_path / 'open.mcap',          # flushes by count only here
+                       options=WriterOptions(flush_messages=25, flush_period=1e9))
     cid = writer.add_topic(Topic('/control', JOINT_STATE))
-    for i in range(110):
-        writer.write(cid, joint_state(i), T0 + i * MS)
+    for i, data in enumerate(messages):
+        writer.write(cid, data, T0 + i * MS)
     assert (writer.message_count, writer.pending_count) == (100, 10)
     shutil.copy(tmp_path / 'open.mcap', tmp_path / 'killed.mcap')
     writer.close()
@@ -240,6 +243,41 @@ def test_a_full_disk_raises_once_and_keeps_what_was_written(small_disk):
         assert reader.message_count == kept
 
 
+def test_a_full_disk_in_the_last_flush_still_finishes_the_bag(small_disk):
+    writer = BagWriter(small_disk / 'full.mcap',        # nothing flushed before close
+                       options=WriterOptions(flush_messages=10**9, flush_period=1e9,
+                                             chunk_size=10**9))
+    cid = writer.add_topic(Topic('/control', JOINT_STATE))
+    big = encode_joint_state(T0, ['a'], [1.0] * 1000)
+    for i in range(40):                                 # about 320 KB: more than the disk
+        writer.write(cid, big, T0 + i * MS)
+    with pytest.raises(DiskFullError, match='kept the 0 messages'):
+        writer.close()
+    assert writer.complete and writer.lost == 40
+    with BagReader(small_disk / 'full.mcap') as reader:
+        assert reader.message_count == 0 and set(reader.topics) == {'/control'}
+
+
+def test_without_room_kept_a_full_disk_leaves_the_complete_chunks_for_recover(
+        small_disk, monkeypatch, tmp_path):
+    """Where fallocate is missing: the file ends at the last complete chunk."""
+    import ul_inverse.bag.bagfile as bagfile
+    monkeypatch.setattr(bagfile, '_fallocate', lambda: None)
+    writer = BagWriter(small_disk / 'full.mcap', options=WriterOptions(flush_messages=5))
+    cid = writer.add_topic(Topic('/control', JOINT_STATE))
+    big = encode_joint_state(T0, ['a'], [1.0] * 1000)
+    with pytest.raises(DiskFullError, match='disk full'):
+        for i in range(1000):
+            writer.write(cid, big, T0 + i * MS)
+    kept = writer.message_count
+    with pytest.raises(DiskFullError):
+        writer.close()
+    assert not writer.complete and kept > 0
+    result = recover(small_disk / 'full.mcap', tmp_path / 'fixed.mcap')
+    assert result.messages == kept and result.read_bytes == result.source_bytes
+    assert 'no summary' in result.stopped
+
+
 def test_a_finished_bag_keeps_no_space_reserved(tmp_path):
     write_bag(tmp_path / 'a.mcap', n=3)
     st = os.stat(tmp_path / 'a.mcap')
@@ -252,7 +290,7 @@ def test_chunk_and_message_indexes_point_at_the_records_they_name(tmp_path):
     import struct
     from mcap.data_stream import ReadDataStream
     from mcap.records import Message, MessageIndex
-    write_bag(tmp_path / 'a.mcap', n=400, flush_messages=100)
+    write_bag(tmp_path / 'a.mcap', n=400, flush_messages=100, flush_period=1e9)
     data = (tmp_path / 'a.mcap').read_bytes()
     with open(tmp_path / 'a.mcap', 'rb') as f:
         chunk_indexes = make_reader(f).get_summary().chunk_indexes

@@ -1,68 +1,40 @@
-"""A minimal CDR (little-endian, XCDR1 plain) encoder for the messages written offline.
+"""CDR bytes of the messages written without ROS (an offline solve's JointStates), by rosbags.
 
-Only what :mod:`ul_inverse.bag.results` needs — ``sensor_msgs/msg/JointState`` — so that
-writing a result bag needs neither rclpy nor a DDS. The bytes are exactly what Fast DDS
-puts on the wire (tests compare them with rclpy's deserializer and rosbags').
+rosbags' ``serialize_cdr`` (little-endian, XCDR1 plain, ROS 2 Jazzy types) gives byte for
+byte what the hand-written encoder this module held before gave (test_bag_results keeps
+those bytes). It costs about 2 µs more a message (13 against 11 µs of CPU for a 5-joint
+state from numpy rows), 40 ms on a 10 000-step solve, whose bag takes about 0.5 s of CPU
+in all. The typestore is loaded on first use (about 0.3 s), so importing this module
+stays cheap.
 """
 from __future__ import annotations
 
-import struct
-from typing import Sequence
+import functools
+from typing import Any, Sequence
 
-ENCAPSULATION_CDR_LE = b'\x00\x01\x00\x00'
+import numpy as np
+
+JOINT_STATE = 'sensor_msgs/msg/JointState'
 
 
-class CdrWriter:
-    """Appends CDR primitives with their alignment (relative to the body start)."""
-
-    def __init__(self) -> None:
-        self._buf = bytearray()
-
-    def _align(self, size: int) -> None:
-        self._buf.extend(b'\x00' * (-len(self._buf) % size))
-
-    def uint32(self, value: int) -> None:
-        self._align(4)
-        self._buf.extend(struct.pack('<I', value))
-
-    def int32(self, value: int) -> None:
-        self._align(4)
-        self._buf.extend(struct.pack('<i', value))
-
-    def string(self, value: str) -> None:
-        data = value.encode('utf-8') + b'\x00'
-        self.uint32(len(data))
-        self._buf.extend(data)
-
-    def strings(self, values: Sequence[str]) -> None:
-        self.uint32(len(values))
-        for v in values:
-            self.string(v)
-
-    def float64s(self, values: Sequence[float]) -> None:
-        self.uint32(len(values))
-        if len(values):
-            self._align(8)
-            self._buf.extend(struct.pack(f'<{len(values)}d', *map(float, values)))
-
-    def time(self, stamp_ns: int) -> None:
-        sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
-        self.int32(sec)
-        self.uint32(nanosec)
-
-    def getvalue(self) -> bytes:
-        return ENCAPSULATION_CDR_LE + bytes(self._buf)
+@functools.lru_cache(maxsize=1)
+def typestore() -> Any:
+    """rosbags' typestore of the ROS 2 Jazzy messages."""
+    from rosbags.typesys import Stores, get_typestore
+    return get_typestore(Stores.ROS2_JAZZY)
 
 
 def encode_joint_state(stamp_ns: int, names: Sequence[str], position: Sequence[float] = (),
                        velocity: Sequence[float] = (), effort: Sequence[float] = (),
                        frame_id: str = '') -> bytes:
     """A serialized ``sensor_msgs/msg/JointState``."""
-    w = CdrWriter()
-    w.time(stamp_ns)
-    w.string(frame_id)
-    w.strings(names)
-    w.float64s(position)
-    w.float64s(velocity)
-    w.float64s(effort)
-    return w.getvalue()
+    store = typestore()
+    types = store.types
+    sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
+    header = types['std_msgs/msg/Header'](
+        stamp=types['builtin_interfaces/msg/Time'](sec=sec, nanosec=nanosec), frame_id=frame_id)
+    message = types[JOINT_STATE](
+        header=header, name=list(names), position=np.asarray(position, dtype=np.float64),
+        velocity=np.asarray(velocity, dtype=np.float64),
+        effort=np.asarray(effort, dtype=np.float64))
+    return bytes(store.serialize_cdr(message, JOINT_STATE, little_endian=True))

@@ -1,6 +1,6 @@
 """The bag subsystem's I/O errors: one type per kind of failure, each a one-line message.
 
-Misuse (a bad argument) raises ValueError/TypeError instead (STYLE.md point 7).
+Misuse (a bad argument) raises ValueError/TypeError instead.
 """
 from __future__ import annotations
 

@@ -1,8 +1,9 @@
 """The ``rosbag2`` metadata record of an MCAP bag (rosbag2_storage_mcap ``update_metadata``).
 
 Name ``rosbag2``, one key ``serialized_metadata``: the bag's ``BagMetadata`` (version 9) as
-``YAML::Dump`` writes it (rosbag2_storage ``yaml.hpp``). ``ros2 bag info`` reads it, then
-takes the counts and times from the MCAP statistics.
+YAML, keys as rosbag2_storage ``yaml.hpp`` has them. ``ros2 bag info`` reads it with
+``YAML::Load``, then takes the counts and times from the MCAP statistics; PyYAML's layout
+does as well as yaml-cpp's.
 """
 from __future__ import annotations
 
@@ -10,8 +11,7 @@ import os
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Sequence
 
-from . import yamlcpp
-from .qos import QosProfile
+from .qos import QosProfile, yaml_text
 
 METADATA_NAME = 'rosbag2'
 METADATA_KEY = 'serialized_metadata'
@@ -90,4 +90,4 @@ def bag_metadata_node(summary: BagSummary) -> dict[str, Any]:
 
 def serialized_metadata(summary: BagSummary) -> str:
     """The text stored under ``serialized_metadata``."""
-    return yamlcpp.dump(bag_metadata_node(summary))
+    return yaml_text(bag_metadata_node(summary))

@@ -1,11 +1,16 @@
-"""QoS profiles as rosbag2 (Jazzy, metadata version 9) stores them.
+"""QoS profiles as rosbag2 (Jazzy, metadata version 9) stores them, and how the recorder and
+replay adapt theirs to what publishers offered (rosbag2's rules).
 
 A channel's ``offered_qos_profiles`` metadata is the YAML list of the profiles the
 publishers offered, enums as lower-case words (``keep_last``, ``reliable``, ...), times as
-``{sec, nsec}``; rosbag2_storage ``qos.cpp`` writes it with ``YAML::Dump``. Older bags
-(version <= 8) used integers; :func:`parse_profiles` reads both.
+``{sec, nsec}``, keys in rosbag2's order. PyYAML writes it: rosbag2 reads it with
+``YAML::Load``, so yaml-cpp's own layout is not needed (rosbags reads it back,
+test_bag_writer). Older bags (version <= 8) used integers; :func:`parse_profiles` reads both.
+The words and their numbers (those of rmw/types.h) are rosbags' QoS enums.
 
-Nothing here imports rclpy except :func:`from_rclpy` and :func:`to_rclpy`.
+:class:`QosProfile` is a value of words rather than an rclpy ``QoSProfile``: bags are
+written and read without ROS, and nothing here imports rclpy except :func:`from_rclpy` and
+:func:`to_rclpy`, which convert at the boundary.
 """
 from __future__ import annotations
 
@@ -13,17 +18,17 @@ from dataclasses import dataclass, field
 from typing import Any, Iterable, NamedTuple, Sequence
 
 import yaml
+from rosbags.interfaces import QosDurability, QosHistory, QosLiveliness, QosReliability
 
-from . import yamlcpp
 
-# rmw's string names of the policies, by the enum values of rmw/types.h
-HISTORY = {0: 'system_default', 1: 'keep_last', 2: 'keep_all', 3: 'unknown'}
-RELIABILITY = {0: 'system_default', 1: 'reliable', 2: 'best_effort', 3: 'unknown',
-               4: 'best_available'}
-DURABILITY = {0: 'system_default', 1: 'transient_local', 2: 'volatile', 3: 'unknown',
-              4: 'best_available'}
-LIVELINESS = {0: 'system_default', 1: 'automatic', 2: 'manual_by_node', 3: 'manual_by_topic',
-              4: 'unknown', 5: 'best_available'}
+def _words(enum: Any) -> dict[int, str]:
+    return {member.value: member.name.lower() for member in enum}
+
+
+HISTORY = _words(QosHistory)
+RELIABILITY = _words(QosReliability)
+DURABILITY = _words(QosDurability)
+LIVELINESS = _words(QosLiveliness)
 # history depth of the publishers replay creates and of the recorder's subscriptions: deep
 # enough that a burst does not overwrite samples not yet acknowledged
 DEEP_HISTORY = 1000
@@ -69,23 +74,24 @@ class QosProfile:
 
     def as_yaml_node(self) -> dict[str, Any]:
         """The mapping rosbag2 writes, in its key order."""
-        return {
-            'history': self.history,
-            'depth': self.depth,
-            'reliability': self.reliability,
-            'durability': self.durability,
-            'deadline': {'sec': self.deadline.sec, 'nsec': self.deadline.nsec},
-            'lifespan': {'sec': self.lifespan.sec, 'nsec': self.lifespan.nsec},
-            'liveliness': self.liveliness,
-            'liveliness_lease_duration': {'sec': self.liveliness_lease_duration.sec,
-                                          'nsec': self.liveliness_lease_duration.nsec},
-            'avoid_ros_namespace_conventions': self.avoid_ros_namespace_conventions,
-        }
+        def time(t: QosTime) -> dict[str, int]:
+            return {'sec': t.sec, 'nsec': t.nsec}
+        return {'history': self.history, 'depth': self.depth, 'reliability': self.reliability,
+                'durability': self.durability, 'deadline': time(self.deadline),
+                'lifespan': time(self.lifespan), 'liveliness': self.liveliness,
+                'liveliness_lease_duration': time(self.liveliness_lease_duration),
+                'avoid_ros_namespace_conventions': self.avoid_ros_namespace_conventions}
+
+
+def yaml_text(node: Any) -> str:
+    """``node`` as block-style YAML, keys in their order, no line folding, no final newline."""
+    return yaml.safe_dump(node, sort_keys=False, allow_unicode=True,
+                          width=float('inf')).rstrip('\n')
 
 
 def dump_profiles(profiles: Iterable[QosProfile]) -> str:
     """The ``offered_qos_profiles`` text (``serialize_rclcpp_qos_vector``, version 9)."""
-    return yamlcpp.dump([p.as_yaml_node() for p in profiles])
+    return yaml_text([p.as_yaml_node() for p in profiles])
 
 
 def _word(value: Any, words: dict[int, str], name: str) -> str:
@@ -104,7 +110,8 @@ def _time(value: Any) -> QosTime:
 
 
 def profile_from_node(node: dict[str, Any]) -> QosProfile:
-    """A profile from one mapping of the YAML list (version 9 words or version 8 ints)."""
+    """A profile from one mapping of the YAML list (version 9 words or version 8 ints);
+    what is missing gets rosbag2's "unknown" or zero."""
     return QosProfile(
         history=_word(node.get('history', 3), HISTORY, 'history'),
         depth=int(node.get('depth', 0)),
@@ -135,6 +142,8 @@ def parse_profiles(text: str | Sequence[dict[str, Any]]) -> tuple[QosProfile, ..
         raise ValueError('offered_qos_profiles: expected a list of mappings')
     return tuple(profile_from_node(n) for n in nodes)
 
+
+# --- the adaptation rules (rosbag2's, as the recorder and replay apply them) ----------------
 
 def _compatible_core(p: QosProfile) -> tuple:
     return (p.reliability, p.durability, p.deadline, p.liveliness, p.liveliness_lease_duration)
@@ -185,11 +194,12 @@ def _finite_or_unspecified(t: QosTime) -> QosTime:
     return UNSPECIFIED if t == INFINITE else t
 
 
+# --- rclpy --------------------------------------------------------------------------------
+
 def from_rclpy(profile: Any) -> QosProfile:
     """From an rclpy ``QoSProfile`` (e.g. ``TopicEndpointInfo.qos_profile``)."""
     def t(d: Any) -> QosTime:
-        ns = int(d.nanoseconds)
-        return QosTime(ns // 1_000_000_000, ns % 1_000_000_000)
+        return QosTime(*divmod(int(d.nanoseconds), 1_000_000_000))
     return QosProfile(
         history=HISTORY.get(int(profile.history), 'unknown'),
         depth=int(profile.depth),
@@ -202,25 +212,26 @@ def from_rclpy(profile: Any) -> QosProfile:
 
 
 def to_rclpy(profile: QosProfile) -> Any:
-    """An rclpy ``QoSProfile`` (history unknown/system_default become keep_last)."""
+    """An rclpy ``QoSProfile``: history system_default or unknown becomes keep_last,
+    liveliness manual_by_node (gone from rclpy) manual_by_topic, another unknown the
+    default."""
     from rclpy.duration import Duration
     from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
                            ReliabilityPolicy)
 
-    def value(words: dict[int, str], word: str, default: int) -> int:
-        found = [k for k, w in words.items() if w == word and w not in ('unknown',)]
+    def number(words: dict[int, str], word: str, default: int) -> int:
+        found = [k for k, w in words.items() if w == word != 'unknown']
         return found[0] if found else default
-    history = value(HISTORY, profile.history, 1)
-    if history == 0:
-        history = 1
+
+    def duration(t: QosTime) -> Any:
+        return Duration(nanoseconds=t.nanoseconds)
+    liveliness = profile.liveliness.replace('manual_by_node', 'manual_by_topic')
     return QoSProfile(
-        history=HistoryPolicy(history),
+        history=HistoryPolicy(number(HISTORY, profile.history, 0) or 1),
         depth=max(profile.depth, 1),
-        reliability=ReliabilityPolicy(value(RELIABILITY, profile.reliability, 1)),
-        durability=DurabilityPolicy(value(DURABILITY, profile.durability, 2)),
-        deadline=Duration(nanoseconds=profile.deadline.nanoseconds),
-        lifespan=Duration(nanoseconds=profile.lifespan.nanoseconds),
-        liveliness=LivelinessPolicy(value(LIVELINESS, profile.liveliness.replace(
-            'manual_by_node', 'manual_by_topic'), 0)),
-        liveliness_lease_duration=Duration(nanoseconds=profile.liveliness_lease_duration.nanoseconds),
+        reliability=ReliabilityPolicy(number(RELIABILITY, profile.reliability, 1)),
+        durability=DurabilityPolicy(number(DURABILITY, profile.durability, 2)),
+        deadline=duration(profile.deadline), lifespan=duration(profile.lifespan),
+        liveliness=LivelinessPolicy(number(LIVELINESS, liveliness, 0)),
+        liveliness_lease_duration=duration(profile.liveliness_lease_duration),
         avoid_ros_namespace_conventions=profile.avoid_ros_namespace_conventions)

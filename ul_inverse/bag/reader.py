@@ -40,7 +40,7 @@ def topic_from_channel(channel, schema) -> Topic:
 
 
 def _ends_with_magic(f) -> bool:
-    from .writer import MAGIC
+    from mcap.writer import MCAP0_MAGIC as MAGIC
     f.seek(0, os.SEEK_END)
     if f.tell() < 2 * len(MAGIC):
         f.seek(0)

@@ -1,8 +1,8 @@
 """``ul-inverse recover BROKEN.mcap [-o FIXED.mcap]``: rebuild a bag whose writer was killed.
 
-Reads the file's records in order from the start (schemas, channels, chunks — each
-chunk checked against its length and CRC before any of its messages is taken — and
-messages outside chunks) until the first record that is cut off or damaged, then writes
+Reads the file's records in order from the start with mcap's ``StreamReader`` (schemas,
+channels, chunks — each chunk checked against its CRC before any of its messages is taken —
+and messages outside chunks) until the first record that is cut off or damaged, then writes
 every message read so far into a new, complete bag (summary, statistics, ``rosbag2``
 metadata). The source is never modified; the output never replaces a file (default
 ``<name>.recovered.mcap`` beside it, or ``-N`` added).
@@ -10,23 +10,23 @@ metadata). The source is never modified; the output never replaces a file (defau
 from __future__ import annotations
 
 import argparse
-import io
 import os
 import struct
 import sys
-import zlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Iterator, Sequence
+from typing import BinaryIO, Iterator, Sequence
 
-from mcap.data_stream import ReadDataStream
-from mcap.opcode import Opcode
-from mcap.records import Channel, Chunk, Message, Schema
+from mcap.exceptions import EndOfFile
+from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap.writer import MCAP0_MAGIC as MAGIC
 
+from .bagfile import BAG_SUFFIX
 from .errors import BagError, BagExistsError, BagFormatError
 from .reader import topic_from_channel
 from .schemas import MessageDefinition
-from .writer import BAG_SUFFIX, MAGIC, BagWriter, WriterOptions
+from .writer import BagWriter, WriterOptions
 
 PROG = 'ul-inverse recover'
 RECOVERED_SUFFIX = '.recovered'
@@ -62,6 +62,20 @@ class _Scan:
     stopped: str = 'end of file'
 
 
+class _Exact:
+    """The source as ``StreamReader`` reads it, but a read that the end of the file cuts
+    short raises ``EndOfFile``: mcap takes a short read as a short record."""
+
+    def __init__(self, f: BinaryIO) -> None:
+        self._f = f
+
+    def read(self, n: int) -> bytes:
+        data = self._f.read(n)
+        if len(data) < n:
+            raise EndOfFile()
+        return data
+
+
 def default_output(source: Path) -> Path:
     """``<stem>.recovered.mcap`` beside ``source``, or ``.recovered-N`` if that exists."""
     base = source.with_name(source.stem + RECOVERED_SUFFIX + BAG_SUFFIX)
@@ -72,64 +86,32 @@ def default_output(source: Path) -> Path:
     return candidate
 
 
-def _decompress(chunk: Chunk) -> bytes:
-    if chunk.compression == '':
-        return chunk.data
-    if chunk.compression == 'lz4':
-        import lz4.frame
-        return lz4.frame.decompress(chunk.data)
+def _chunk_records(chunk: Chunk) -> list:
+    """The records of a chunk, its CRC checked (mcap's ``breakup_chunk``; zstd by
+    ``backports.zstd`` where mcap's ``zstandard`` is not installed)."""
     if chunk.compression == 'zstd':
         try:
-            import zstandard
-            return zstandard.ZstdDecompressor().decompress(
-                chunk.data, max_output_size=chunk.uncompressed_size)
+            import zstandard  # noqa: F401  (mcap decompresses with it)
         except ImportError:
             from backports import zstd
-            return zstd.decompress(chunk.data)
-    raise ValueError(f'unsupported chunk compression {chunk.compression!r}')
+            chunk = replace(chunk, compression='', data=zstd.decompress(chunk.data))
+    return breakup_chunk(chunk, validate_crc=True)
 
 
-def _inner_records(chunk: Chunk) -> list[Schema | Channel | Message]:
-    """The schema, channel and message records of a chunk, all or none (ValueError)."""
-    data = _decompress(chunk)
-    if len(data) != chunk.uncompressed_size:
-        raise ValueError(f'chunk size {len(data)} != {chunk.uncompressed_size}')
-    if chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc:
-        raise ValueError('chunk CRC mismatch')
-    records: list[Schema | Channel | Message] = []
-    pos = 0
-    while pos < len(data):
-        if pos + _RECORD_HEADER.size > len(data):
-            raise ValueError('record header cut off inside a chunk')
-        opcode, length = _RECORD_HEADER.unpack_from(data, pos)
-        pos += _RECORD_HEADER.size
-        if pos + length > len(data):
-            raise ValueError('record cut off inside a chunk')
-        record = _parse(opcode, data[pos:pos + length])
-        if record is not None:
-            records.append(record)
-        pos += length
-    return records
+def _why_stopped(f: BinaryIO, offset: int, size: int, exc: Exception) -> str:
+    """Why the record at ``offset`` could not be read."""
+    if offset == size and isinstance(exc, EndOfFile):
+        return 'end of file (no summary: the writer was stopped)'
+    if size - offset < _RECORD_HEADER.size:
+        return f'record header cut off at byte {offset}'
+    _, length = _RECORD_HEADER.unpack(os.pread(f.fileno(), _RECORD_HEADER.size, offset))
+    if offset + _RECORD_HEADER.size + length > size:
+        return f'record cut off at byte {offset}'
+    text = str(exc) if isinstance(exc, (ValueError, EOFError)) else f'{type(exc).__name__}: {exc}'
+    return f'damaged record at byte {offset} ({text})'
 
 
-def _parse(opcode: int, body: bytes) -> Schema | Channel | Message | Chunk | None:
-    stream = ReadDataStream(io.BytesIO(body))
-    if opcode == Opcode.SCHEMA:
-        return Schema.read(stream)
-    if opcode == Opcode.CHANNEL:
-        return Channel.read(stream)
-    if opcode == Opcode.MESSAGE:
-        return Message.read(stream, len(body))
-    if opcode == Opcode.CHUNK:
-        chunk = Chunk.read(stream)
-        if len(chunk.data) != struct.unpack_from('<Q', body, 8 * 3 + 4 + 4 + len(
-                chunk.compression.encode()))[0]:
-            raise ValueError('chunk data cut off')
-        return chunk
-    return None
-
-
-def scan_records(f, size: int, scan: _Scan) -> Iterator[Message]:
+def scan_records(f: BinaryIO, size: int, scan: _Scan) -> Iterator[Message]:
     """The messages of every intact record of an MCAP file, in file order.
 
     Updates ``scan`` (schemas, channels, chunk count, offset of the first unread byte,
@@ -138,33 +120,18 @@ def scan_records(f, size: int, scan: _Scan) -> Iterator[Message]:
     if f.read(len(MAGIC)) != MAGIC:
         raise BagFormatError(f'{getattr(f, "name", "input")}: not an MCAP file (bad magic)')
     scan.offset = len(MAGIC)
-    while True:
-        head = f.read(_RECORD_HEADER.size)
-        if len(head) == 0:
-            scan.stopped = 'end of file (no summary: the writer was stopped)'
+    records = StreamReader(_Exact(f), skip_magic=True, emit_chunks=True).records
+    while True:                 # the records end with DataEnd and Footer, or an error
+        try:
+            record = next(records)
+            inner = _chunk_records(record) if isinstance(record, Chunk) else [record]
+        except Exception as exc:    # lz4/zstd raise their own types on damaged data
+            scan.stopped = _why_stopped(f, scan.offset, size, exc)
             return
-        if len(head) < _RECORD_HEADER.size:
-            scan.stopped = f'record header cut off at byte {scan.offset}'
-            return
-        opcode, length = _RECORD_HEADER.unpack(head)
-        if scan.offset + _RECORD_HEADER.size + length > size:
-            scan.stopped = f'record cut off at byte {scan.offset}'
-            return
-        if opcode in (Opcode.DATA_END, Opcode.FOOTER):
+        if isinstance(record, (DataEnd, Footer)):
             scan.stopped = 'end of data'
             return
-        body = f.read(length)
-        try:
-            record = _parse(opcode, body)
-            inner = _inner_records(record) if isinstance(record, Chunk) else [record]
-        except (ValueError, struct.error, UnicodeDecodeError, EOFError, RuntimeError) as exc:
-            scan.stopped = f'damaged record at byte {scan.offset} ({exc})'
-            return
-        except Exception as exc:    # lz4/zstd raise their own types on damaged data
-            scan.stopped = f'damaged record at byte {scan.offset} ({type(exc).__name__}: {exc})'
-            return
-        if isinstance(record, Chunk):
-            scan.chunks += 1
+        scan.chunks += isinstance(record, Chunk)
         for item in inner:
             if isinstance(item, Schema):
                 scan.schemas[item.id] = item
@@ -172,7 +139,7 @@ def scan_records(f, size: int, scan: _Scan) -> Iterator[Message]:
                 scan.channels[item.id] = item
             elif isinstance(item, Message):
                 yield item
-        scan.offset += _RECORD_HEADER.size + length
+        scan.offset = f.tell()
 
 
 def recover(source: str | os.PathLike, output: str | os.PathLike | None = None

@@ -5,7 +5,7 @@ One ``sensor_msgs/msg/JointState`` per step on each of
 - ``/predicted_state``: name = coordinate names, position = q_d, velocity = v_d;
 - ``/control``: name = input names, effort = u_d;
 
-as the feedforward node publishes them (INTERFACES.md §Topics), header stamp and log
+as the feedforward node publishes them (doc/interfaces.md, Topics), header stamp and log
 time = the step's time (plus ``start_time_ns``), so plots and replays of a solve and of a
 live run look alike. The model's name and name lists go into the bag's ``custom_data``.
 """

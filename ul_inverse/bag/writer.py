@@ -1,48 +1,48 @@
-"""An MCAP writer for ROS 2 bags that rosbag2 (Jazzy) and Foxglove open as they are.
+"""ROS 2 bags as MCAP files that rosbag2 (Jazzy) and Foxglove open as they are.
 
-Profile ``ros2``; one schema per type (encoding ``ros2msg``, full text with dependencies);
-one channel per topic (message encoding ``cdr``, metadata ``offered_qos_profiles`` and
-``topic_type_hash``); messages in chunks with CRCs and message indexes; at close, the
-``rosbag2`` metadata record, statistics and the summary (schemas, channels, chunk and
-metadata indexes, summary offsets) with its CRC.
+The file is written by mcap's :class:`mcap.writer.Writer`: profile ``ros2``; one schema
+per type (encoding ``ros2msg``, full text with dependencies); one channel per topic
+(message encoding ``cdr``, metadata ``offered_qos_profiles`` and ``topic_type_hash``);
+messages in chunks with CRCs and message indexes, a schema or channel in the chunk of its
+topic's first messages; at close the ``rosbag2`` metadata record, statistics and the
+summary (schemas, channels, chunk and metadata indexes, summary offsets) with its CRC, and
+the data section's CRC.
 
-Files that must survive (STYLE.md point 8):
+What is ours, the files that must survive:
 
 - a bag is never overwritten: the file is created exclusively (``BagExistsError``);
 - ``close()`` is safe to call twice (and from ``with``);
-- the open chunk is closed and written out every ``flush_period`` seconds or
-  ``flush_messages`` messages (whichever first), so a killed process leaves a file whose
-  every flushed chunk ``recover`` gets back: at most the last ``flush_period`` is lost;
-- a full disk raises ``DiskFullError`` once; the file is cut back to the last complete
-  chunk, and ``close()`` then finishes it (summary included) with what was written. For
-  that, on Linux, room for the summary is kept allocated beyond the end of the file
-  (``fallocate`` keep-size, see :class:`_Reserve`) and released when it is needed or at
-  close.
+- messages wait here and go to mcap every ``flush_period`` seconds, ``flush_messages``
+  messages or ``chunk_size`` bytes (whichever first); mcap writes them as a chunk, straight
+  to the file (no buffer in between): a killed process leaves a file whose every flushed
+  chunk ``recover`` gets back, so at most the last ``flush_period`` is lost;
+- a full disk raises ``DiskFullError`` once, and ``close()`` still finishes the file
+  (summary included) with what was written before: before a flush hands its messages to
+  mcap, room for them and for finishing the file is allocated beyond the end of the file
+  (Linux ``fallocate`` keep-size, :class:`~.bagfile.BagFile`). When that fails, nothing of the
+  flush reached mcap or the file, and the room kept before is there for the summary.
+  Where no room can be kept (no ``fallocate``), a write that fails cuts the file back to
+  the last complete chunk; mcap's state is then no longer the file's, so ``close()``
+  leaves the file there (``recover`` makes it whole) and raises the error again.
 """
 from __future__ import annotations
 
-import errno
 import os
 import time
-import zlib
-from dataclasses import dataclass, field
-from pathlib import Path
-from typing import BinaryIO, Iterable, Protocol
+from collections import Counter
+from dataclasses import dataclass
+from typing import Callable, Protocol
 
-from mcap.data_stream import RecordBuilder
-from mcap.opcode import Opcode
-from mcap.records import (Channel, Chunk, ChunkIndex, DataEnd, Footer, Header, Message,
-                          MessageIndex, Metadata, MetadataIndex, Schema, Statistics,
-                          SummaryOffset)
+from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
 
-from .errors import BagError, BagExistsError, DiskFullError
+from .bagfile import DISK_FULL, BagFile, create_bag_file
+from .errors import BagError, DiskFullError
 from .metadata import METADATA_KEY, METADATA_NAME, BagSummary, Topic, serialized_metadata
 from .qos import dump_profiles
 from .schemas import MessageDefinition, message_definition
 
-MAGIC = b'\x89MCAP0\r\n'
 PROFILE = 'ros2'
-LIBRARY = 'ul_inverse bag writer (mcap records)'
+LIBRARY = f'ul_inverse bag writer ({LIBRARY_IDENTIFIER})'
 # close the open chunk after this many bytes of records (rosbag2's default is 768 KiB)
 CHUNK_SIZE = 768 * 1024
 # ... or after this long since the last flush [s]: bounds what a killed process loses
@@ -51,65 +51,16 @@ FLUSH_PERIOD_S = 0.5
 FLUSH_MESSAGES = 300
 # chunk compression: none (rosbag2's default) or lz4 (zstd needs a module not installed here)
 COMPRESSIONS = ('', 'lz4')
-BAG_SUFFIX = '.mcap'
-_DISK_FULL = {errno.ENOSPC, errno.EDQUOT, errno.EFBIG}
+_MCAP_COMPRESSION = {'': CompressionType.NONE, 'lz4': CompressionType.LZ4}
 # room kept for finishing the file: this much plus twice the estimated summary [bytes]
 RESERVE_BASE = 64 * 1024
-_FALLOC_FL_KEEP_SIZE = 0x01
-
-
-class _Reserve:
-    """Disk space allocated beyond the end of the file (Linux ``fallocate`` with
-    FALLOC_FL_KEEP_SIZE: the file's size does not change, readers see nothing), so that
-    when the disk fills up the summary can still be written: ``release()`` frees it
-    first. Where ``fallocate`` is missing or unsupported, it does nothing."""
-
-    def __init__(self, fd: int) -> None:
-        self.fd = fd
-        self.end = 0            # reserved up to this offset
-        self._fallocate = None
-        try:
-            import ctypes
-            import ctypes.util
-            libc = ctypes.CDLL(ctypes.util.find_library('c') or None, use_errno=True)
-            fallocate = libc.fallocate
-            fallocate.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int64, ctypes.c_int64]
-            fallocate.restype = ctypes.c_int
-            self._fallocate = fallocate
-            self._ctypes = ctypes
-        except (OSError, AttributeError):
-            pass
-
-    def _call(self, mode: int, offset: int, length: int) -> int:
-        """0, or the errno of the failure."""
-        if self._fallocate is None or length <= 0:
-            return 0
-        if self._fallocate(self.fd, mode, offset, length) == 0:
-            return 0
-        return self._ctypes.get_errno()
-
-    def ensure(self, offset: int, length: int) -> None:
-        """Have [offset, offset + length) allocated; OSError(ENOSPC) if the disk is full."""
-        if self._fallocate is None or offset + length <= self.end:
-            return
-        err = self._call(_FALLOC_FL_KEEP_SIZE, offset, length)
-        if err in _DISK_FULL:
-            raise OSError(err, os.strerror(err))
-        if err:                 # not supported here: go on without a reserve
-            self._fallocate = None
-            return
-        self.end = offset + length
-
-    def release(self, offset: int) -> None:
-        """Free what is allocated beyond ``offset``, the end of the file: a truncation to
-        the file's own size does that (ext4, xfs, tmpfs; a hole punched past the end of
-        the file is ignored by ext4)."""
-        if self.end > offset:
-            try:
-                os.ftruncate(self.fd, offset)
-            except OSError:
-                pass
-        self.end = offset
+# bytes of a message record besides its data (opcode, length, channel, sequence, 2 times),
+# of its message index entry, and at most of a chunk's own fields and of each message
+# index's header
+_MESSAGE_RECORD = 31
+_INDEX_ENTRY = 16
+_CHUNK_RECORD = 128
+_INDEX_HEADER = 15
 
 
 @dataclass(frozen=True)
@@ -144,74 +95,6 @@ class BagSink(Protocol):
     def close(self) -> None: ...
 
 
-@dataclass
-class _Chunk:
-    """The chunk being filled: its records and per-channel message index."""
-    records: RecordBuilder = field(default_factory=RecordBuilder)
-    index: dict[int, list[tuple[int, int]]] = field(default_factory=dict)
-    start: int = 0
-    end: int = 0
-    count: int = 0
-    per_channel: dict[int, int] = field(default_factory=dict)
-
-    def add(self, message: Message) -> None:
-        if self.count == 0:
-            self.start = self.end = message.log_time
-        self.start = min(self.start, message.log_time)
-        self.end = max(self.end, message.log_time)
-        self.index.setdefault(message.channel_id, []).append(
-            (message.log_time, self.records.count))
-        self.per_channel[message.channel_id] = self.per_channel.get(message.channel_id, 0) + 1
-        self.count += 1
-        message.write(self.records)
-
-
-def timestamp_name(prefix: str, when: float | None = None) -> str:
-    """``<prefix>-YYYYmmdd-HHMMSS.mcap`` (local time)."""
-    stamp = time.strftime('%Y%m%d-%H%M%S', time.localtime(time.time() if when is None else when))
-    return f'{prefix}-{stamp}{BAG_SUFFIX}'
-
-
-def _create_exclusive(path: Path) -> BinaryIO:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    return open(path, 'xb', buffering=0)
-
-
-def create_bag_file(path: str | os.PathLike | None = None, *, prefix: str = 'bag'
-                    ) -> tuple[Path, BinaryIO]:
-    """Create a new, empty bag file and open it for writing; never replaces a file.
-
-    ``path`` None: a new name ``<prefix>-<time>[-N].mcap`` in ``bags_dir()``; an existing
-    directory: the same inside it; otherwise exactly that file (``.mcap`` appended when it
-    has another suffix), which must not exist yet (``BagExistsError``).
-    """
-    from ..paths import bags_dir
-    target = Path(path) if path is not None else None
-    try:
-        if target is None or target.is_dir():
-            folder = bags_dir() if target is None else target
-            base = timestamp_name(prefix)
-            for n in range(1000):
-                name = base if n == 0 else base[:-len(BAG_SUFFIX)] + f'-{n}{BAG_SUFFIX}'
-                try:
-                    return folder / name, _create_exclusive(folder / name)
-                except FileExistsError:
-                    continue
-            raise BagExistsError(f'{folder}: no free bag name for {base}')
-        if target.suffix != BAG_SUFFIX:
-            target = target.with_name(target.name + BAG_SUFFIX)
-        try:
-            return target, _create_exclusive(target)
-        except FileExistsError as exc:
-            raise BagExistsError(f'{target} already exists (a bag is never overwritten; '
-                                 'choose another name)') from exc
-    except BagError:
-        raise
-    except OSError as exc:
-        raise BagError(f'{target or bags_dir()}: cannot create the bag ({exc.strerror or exc})'
-                       ) from exc
-
-
 class BagWriter:
     """Writes one MCAP bag. ``add_topic`` then ``write``; ``close`` (or ``with``) at the end.
 
@@ -223,19 +106,21 @@ class BagWriter:
                  custom_data: dict[str, str] | None = None) -> None:
         self.options = options or WriterOptions()
         self.custom_data = dict(custom_data or {})
-        self.path, self._file = create_bag_file(path, prefix=prefix)
-        self._reserve = _Reserve(self._file.fileno())
-        self._summary_bytes = 0     # schema + channel records, for the reserve estimate
-        self._offset = 0            # bytes safely in the file
-        self._crc = 0               # data section CRC up to _offset
-        self._pending = RecordBuilder()     # schema/channel records not yet written
-        self._chunk = _Chunk()
-        self._schemas: dict[str, Schema] = {}
-        self._channels: dict[int, Channel] = {}
+        self.path, file = create_bag_file(path, prefix=prefix)
+        self._file = BagFile(file)
+        self._mcap = Writer(self._file, chunk_size=self.options.chunk_size,
+                            compression=_MCAP_COMPRESSION[self.options.compression],
+                            enable_data_crcs=True)
+        self._broken: BagError | None = None     # a write inside mcap failed (see the module)
+        # messages not handed to mcap yet: (channel id, log time, data, publish time, sequence)
+        self._pending: list[tuple[int, int, bytes, int, int]] = []
+        self._pending_bytes = 0      # their records' size
+        self._new_records = 0        # schemas and channels mcap holds for the next chunk
+        self._summary_bytes = 0      # schema + channel records, for the reserve estimate
+        self._schemas: dict[str, int] = {}
         self._topics: dict[str, tuple[int, Topic]] = {}
-        self._chunk_indexes: list[ChunkIndex] = []
-        self._metadata_indexes: list[MetadataIndex] = []
-        self._counts: dict[int, int] = {}
+        self._counts: dict[int, int] = {}       # flushed messages per channel id
+        self._chunks = 0
         self._start_time: int | None = None
         self._end_time = 0
         self._last_flush = time.monotonic()
@@ -243,13 +128,11 @@ class BagWriter:
         self.lost = 0                # messages accepted but not written (disk full)
         self.closed = False
         self.complete = False        # True once close() wrote the summary
-        start = RecordBuilder()
-        Header(profile=PROFILE, library=LIBRARY).write(start)
         try:
-            self._write(MAGIC + start.end())
+            self._guarded(lambda: self._mcap.start(profile=PROFILE, library=LIBRARY), 256)
         except BagError:        # not even the header fits: leave no empty file behind
             self.closed = True
-            self._file.close()
+            self._file.close(fsync=False)
             self.path.unlink(missing_ok=True)
             raise
 
@@ -264,25 +147,26 @@ class BagWriter:
                 raise ValueError(f'add_topic: {topic.name} is already recorded as '
                                  f'{known[1].type}, not {topic.type}')
             return known[0]
-        schema = self._schemas.get(topic.type)
-        if schema is None:
+        schema_id = self._schemas.get(topic.type)
+        if schema_id is None:
             definition = definition or message_definition(topic.type)
-            schema = Schema(id=len(self._schemas) + 1, name=topic.type,
-                            encoding=definition.encoding, data=definition.text.encode('utf-8'))
-            self._schemas[topic.type] = schema
-            schema.write(self._pending)
-            self._summary_bytes += len(schema.data) + len(schema.name) + 32
+            data = definition.text.encode('utf-8')
+            schema_id = self._mcap.register_schema(topic.type, definition.encoding, data)
+            self._schemas[topic.type] = schema_id
+            size = len(data) + len(topic.type) + len(definition.encoding) + 32
+            self._new_records += size
+            self._summary_bytes += size
         metadata = {'offered_qos_profiles': dump_profiles(topic.offered_qos_profiles),
                     'topic_type_hash': topic.type_hash}
-        channel = Channel(id=len(self._channels) + 1, topic=topic.name,
-                          message_encoding=topic.serialization_format,
-                          metadata=metadata, schema_id=schema.id)
-        self._channels[channel.id] = channel
-        channel.write(self._pending)
-        self._topics[topic.name] = (channel.id, topic)
+        channel_id = self._mcap.register_channel(topic.name, topic.serialization_format,
+                                                 schema_id, metadata)
+        self._topics[topic.name] = (channel_id, topic)
+        self._counts[channel_id] = 0
+        size = sum(map(len, metadata.values())) + len(topic.name) + 100
+        self._new_records += size
         # the channel in the summary, and its topic in the rosbag2 metadata record
-        self._summary_bytes += 2 * sum(map(len, metadata.values())) + 2 * len(topic.name) + 600
-        return channel.id
+        self._summary_bytes += 2 * size + 500
+        return channel_id
 
     def channel_id(self, topic_name: str) -> int:
         try:
@@ -295,110 +179,99 @@ class BagWriter:
         """Add one serialized (CDR) message; ``channel`` is an id or a topic name."""
         self._check_open()
         channel_id = self.channel_id(channel) if isinstance(channel, str) else channel
-        if channel_id not in self._channels:
+        if channel_id not in self._counts:
             raise ValueError(f'write: unknown channel id {channel_id}')
-        self._chunk.add(Message(channel_id=channel_id, sequence=sequence & 0xFFFFFFFF,
-                                log_time=log_time,
-                                publish_time=log_time if publish_time is None else publish_time,
-                                data=bytes(data)))
+        publish_time = log_time if publish_time is None else publish_time
+        if not (0 <= log_time < 2**64 and 0 <= publish_time < 2**64):
+            raise ValueError(f'write: times must be nanoseconds in [0, 2**64), got '
+                             f'{log_time}, {publish_time}')
+        data = bytes(data)
+        self._pending.append((channel_id, log_time, data, publish_time, sequence & 0xFFFFFFFF))
+        self._pending_bytes += _MESSAGE_RECORD + len(data)
         self.maybe_flush()
 
     # --- flushing -------------------------------------------------------------------------
 
     def maybe_flush(self, now: float | None = None) -> bool:
         """Flush when the chunk is big, old or numerous enough; True if it flushed."""
-        if self.closed or self.failed is not None or self._chunk.count == 0:
+        if self.closed or self.failed is not None or not self._pending:
             return False
         now = time.monotonic() if now is None else now
         o = self.options
-        if (self._chunk.count >= o.flush_messages or self._chunk.records.count >= o.chunk_size
+        if (len(self._pending) >= o.flush_messages or self._pending_bytes >= o.chunk_size
                 or now - self._last_flush >= o.flush_period):
             self.flush()
             return True
         return False
 
     def flush(self) -> None:
-        """Write the open chunk (and new schemas/channels) to the file now."""
+        """Write the waiting messages to the file now, as a chunk (with the schemas and
+        channels added since: mcap puts them in the chunk of their first messages)."""
         self._check_open()
-        chunk = self._chunk
         self._last_flush = time.monotonic()
-        if chunk.count == 0:
-            if self._pending.count:
-                self._write(self._pending.end())
+        if not self._pending:
             return
-        self._chunk = _Chunk()
-        blob = RecordBuilder()
-        pending = self._pending.end()
-        data = chunk.records.end()
-        compressed = _compress(data, self.options.compression)
-        chunk_offset = self._offset + len(pending)
-        Chunk(compression=self.options.compression, data=compressed,
-              message_start_time=chunk.start, message_end_time=chunk.end,
-              uncompressed_crc=zlib.crc32(data), uncompressed_size=len(data)).write(blob)
-        chunk_length = blob.count
-        offsets: dict[int, int] = {}
-        for channel_id, entries in chunk.index.items():
-            offsets[channel_id] = chunk_offset + blob.count
-            MessageIndex(channel_id=channel_id, records=entries).write(blob)
-        body = blob.end()
+        messages, records = self._pending, self._pending_bytes + self._new_records
+        self._pending, self._pending_bytes = [], 0
+        chunks = 1 + records // self.options.chunk_size     # mcap closes chunks by size too
         try:
-            self._write(pending + body)
+            self._guarded(lambda: self._write_chunks(messages),
+                          self._room(records, len(messages), chunks))
         except BagError:
-            self.lost += chunk.count
+            self.lost += len(messages)
             raise
-        self._chunk_indexes.append(ChunkIndex(
-            message_start_time=chunk.start, message_end_time=chunk.end,
-            chunk_start_offset=chunk_offset, chunk_length=chunk_length,
-            message_index_offsets=offsets, message_index_length=len(body) - chunk_length,
-            compression=self.options.compression, compressed_size=len(compressed),
-            uncompressed_size=len(data)))
-        for channel_id, n in chunk.per_channel.items():
-            self._counts[channel_id] = self._counts.get(channel_id, 0) + n
-        self._start_time = chunk.start if self._start_time is None else min(self._start_time,
-                                                                            chunk.start)
-        self._end_time = max(self._end_time, chunk.end)
+        self._new_records = 0
+        self._chunks += chunks
+        for channel_id, n in Counter(m[0] for m in messages).items():
+            self._counts[channel_id] += n
+        log_times = [m[1] for m in messages]
+        self._end_time = max(self._end_time, max(log_times))
+        start = min(log_times)
+        self._start_time = start if self._start_time is None else min(self._start_time, start)
+
+    def _write_chunks(self, messages: list[tuple[int, int, bytes, int, int]]) -> None:
+        for message in messages:
+            self._mcap.add_message(*message)
+        self._mcap.flush()
+
+    def _room(self, records: int, messages: int, chunks: int) -> int:
+        """At most the bytes that a flush of ``records`` bytes of records (``messages``
+        messages) in ``chunks`` chunks writes."""
+        if self.options.compression == 'lz4':         # lz4's worst case, frame included
+            records += records // 255 + 64 * chunks
+        return (records + _INDEX_ENTRY * messages
+                + chunks * (_CHUNK_RECORD + _INDEX_HEADER * len(self._topics)))
 
     def reserve_size(self) -> int:
         """Room to keep for the metadata record, DataEnd, summary and footer [bytes]."""
-        return RESERVE_BASE + 2 * (self._summary_bytes + 120 * (len(self._chunk_indexes) + 1))
+        chunk_index = 80 + 10 * len(self._topics)
+        return RESERVE_BASE + 2 * (self._summary_bytes + chunk_index * (self._chunks + 1))
 
-    def _write(self, blob: bytes, *, keep_reserve: bool = True) -> None:
-        """Append ``blob`` entirely, or cut the file back to where it was and raise.
-
-        With ``keep_reserve``, first make sure that the blob and the room to finish the
-        file after it are allocated: a full disk then fails here, before any byte of the
-        blob, and the room reserved before is released for ``close``."""
+    def _guarded(self, action: Callable[[], None], size: int) -> None:
+        """Have ``size`` bytes and the room to finish the file after them allocated, then
+        run ``action`` (mcap writing ``size`` bytes at most). A full disk then fails before
+        any byte, with mcap's state still the file's; a failure in ``action`` leaves the
+        file cut back to the last complete flush (mcap's state no longer the file's)."""
         if self.failed is not None:
             raise self.failed
-        view = memoryview(blob)
         try:
-            if keep_reserve:
-                self._reserve.ensure(self._offset, len(blob) + self.reserve_size())
-            else:
-                self._reserve.release(self._offset)
-            while view:
-                n = self._file.write(view)
-                if not n:
-                    raise OSError(errno.EIO, 'write returned 0')
-                view = view[n:]
+            self._file.reserve(size + self.reserve_size())
         except OSError as exc:
-            self._cut_back()
-            if exc.errno in _DISK_FULL:
-                self.failed = DiskFullError(f'{self.path}: disk full ({exc.strerror}); kept '
-                                            f'the {self.message_count} messages written before')
-            else:
-                self.failed = BagError(f'{self.path}: write failed ({exc.strerror or exc})')
-            raise self.failed from exc
-        self._offset += len(blob)
-        self._crc = zlib.crc32(blob, self._crc)
-
-    def _cut_back(self) -> None:
+            raise self._fail(exc) from exc
         try:
-            self._file.truncate(self._offset)
-            self._file.seek(self._offset)
-        except OSError:     # nothing more can be done; recover reads up to the break
-            pass
-        self._reserve.release(self._offset)
+            action()
+        except OSError as exc:
+            self._broken = self._fail(exc)
+            raise self._broken from exc
+        self._file.commit()
+
+    def _fail(self, exc: OSError) -> BagError:
+        if exc.errno in DISK_FULL:
+            self.failed = DiskFullError(f'{self.path}: disk full ({exc.strerror}); kept '
+                                        f'the {self.message_count} messages written before')
+        else:
+            self.failed = BagError(f'{self.path}: write failed ({exc.strerror or exc})')
+        return self.failed
 
     # --- state ----------------------------------------------------------------------------
 
@@ -410,11 +283,11 @@ class BagWriter:
     @property
     def pending_count(self) -> int:
         """Messages accepted but not flushed yet."""
-        return self._chunk.count
+        return len(self._pending)
 
     def topic_counts(self) -> dict[str, int]:
         """Flushed messages per topic name."""
-        return {name: self._counts.get(cid, 0) for name, (cid, _) in self._topics.items()}
+        return {name: self._counts[cid] for name, (cid, _) in self._topics.items()}
 
     @property
     def topics(self) -> list[Topic]:
@@ -430,7 +303,7 @@ class BagWriter:
         return BagSummary(
             file_name=self.path.name, start_time=self._start_time or 0,
             end_time=self._end_time, message_count=self.message_count,
-            topics=[(topic, self._counts.get(cid, 0)) for cid, topic in self._topics.values()],
+            topics=[(topic, self._counts[cid]) for cid, topic in self._topics.values()],
             custom_data=self.custom_data)
 
     # --- closing --------------------------------------------------------------------------
@@ -438,112 +311,47 @@ class BagWriter:
     def close(self) -> None:
         """Flush, write the metadata record, statistics and summary, and close the file.
 
-        Safe to call twice. After a disk-full error it still tries to finish the file
-        with what was written; if even that fails, the file ends at the last complete
-        chunk (``recover`` makes it whole) and the error is raised again.
+        Safe to call twice. After a disk-full error (before or in this flush) it still
+        finishes the file with what was written, and raises an error of this call after
+        that; if even finishing fails, the file ends at the last complete chunk
+        (``recover`` makes it whole) and the error is raised.
         """
         if self.closed:
             return
-        self.closed = True
         error: BagError | None = None
         try:
             if self.failed is None:
-                self._chunk_flush_on_close()
-            else:
-                self.lost += self._chunk.count
-                self._chunk = _Chunk()
-            self.failed = None
-            self._finish()
-            self.complete = True
+                self.flush()
         except BagError as exc:
             error = exc
+        self.closed = True
+        self.lost += len(self._pending)
+        self._pending = []
+        try:
+            if self._broken is not None:
+                raise self._broken
+            self._finish()
+        except BagError as exc:
+            error = error or exc
         finally:
-            self._close_file()
+            self._file.close(fsync=self.options.fsync_on_close and self.complete)
         if error is not None:
             raise error
 
-    def _chunk_flush_on_close(self) -> None:
-        if self._chunk.count or self._pending.count:
-            self.closed = False
-            try:
-                self.flush()
-            finally:
-                self.closed = True
-
     def _finish(self) -> None:
-        data_end = RecordBuilder()
-        metadata = Metadata(name=METADATA_NAME,
-                            metadata={METADATA_KEY: serialized_metadata(self.summary())})
-        metadata.write(data_end)
-        metadata_length = data_end.count
-        metadata_offset = self._offset
-        self._write(data_end.end(), keep_reserve=False)
-        self._metadata_indexes.append(MetadataIndex(offset=metadata_offset,
-                                                    length=metadata_length,
-                                                    name=METADATA_NAME))
-        end = RecordBuilder()
-        DataEnd(data_section_crc=self._crc).write(end)
-        self._write(end.end(), keep_reserve=False)
-        self._write(self._summary_and_footer(), keep_reserve=False)
-
-    def _summary_and_footer(self) -> bytes:
-        summary_start = self._offset
-        b = RecordBuilder()
-        groups: list[SummaryOffset] = []
-
-        def group(opcode: Opcode, records: Iterable) -> None:
-            start = b.count
-            for record in records:
-                record.write(b)
-            if b.count > start:
-                groups.append(SummaryOffset(group_opcode=opcode, group_start=summary_start + start,
-                                            group_length=b.count - start))
-
-        group(Opcode.SCHEMA, self._schemas.values())
-        group(Opcode.CHANNEL, self._channels.values())
-        group(Opcode.STATISTICS, [Statistics(
-            message_count=self.message_count, schema_count=len(self._schemas),
-            channel_count=len(self._channels), attachment_count=0,
-            metadata_count=len(self._metadata_indexes), chunk_count=len(self._chunk_indexes),
-            message_start_time=self._start_time or 0, message_end_time=self._end_time,
-            channel_message_counts={cid: self._counts.get(cid, 0) for cid in self._channels})])
-        group(Opcode.CHUNK_INDEX, self._chunk_indexes)
-        group(Opcode.METADATA_INDEX, self._metadata_indexes)
-        summary_offset_start = summary_start + b.count
-        for g in groups:
-            g.write(b)
-        summary = b.end()
-        crc = zlib.crc32(summary)
-        crc = zlib.crc32(bytes([Opcode.FOOTER]) + (20).to_bytes(8, 'little')
-                         + summary_start.to_bytes(8, 'little')
-                         + summary_offset_start.to_bytes(8, 'little'), crc)
-        footer = RecordBuilder()
-        Footer(summary_start=summary_start, summary_offset_start=summary_offset_start,
-               summary_crc=crc).write(footer)
-        return summary + footer.end() + MAGIC
-
-    def _close_file(self) -> None:
-        self._reserve.release(self._offset)
+        """The metadata record, DataEnd, summary and footer, in the room kept for them."""
+        self.failed = None
+        self._file.release()
+        metadata = {METADATA_KEY: serialized_metadata(self.summary())}
         try:
-            if self.options.fsync_on_close and self.complete:
-                os.fsync(self._file.fileno())
-        except OSError:
-            pass
-        finally:
-            try:
-                self._file.close()
-            except OSError:
-                pass
+            self._mcap.add_metadata(METADATA_NAME, metadata)
+            self._mcap.finish()
+        except OSError as exc:
+            raise self._fail(exc) from exc
+        self.complete = True
 
     def __enter__(self) -> 'BagWriter':
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-
-
-def _compress(data: bytes, compression: str) -> bytes:
-    if compression == 'lz4':
-        import lz4.frame
-        return lz4.frame.compress(data)
-    return data
