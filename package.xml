@@ -25,11 +25,14 @@
   <exec_depend>python3-casadi-pip</exec_depend>
   <exec_depend>python3-mcap-pip</exec_depend>
   <exec_depend>python3-mcap-ros2-support-pip</exec_depend>
+  <exec_depend>urdfdom_py</exec_depend>
+  <exec_depend>python3-lxml</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-rosbags-pip</test_depend>
   <test_depend>python3-psutil</test_depend>
+  <test_depend>python3-mujoco-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

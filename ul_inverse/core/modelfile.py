@@ -184,6 +184,9 @@ def _parameters(doc: dict, path: str) -> list[Parameter]:
 
 def load_model_file(path: str) -> Model:
     """The Model described by the YAML file at ``path`` (ModelError on any problem)."""
+    from .urdf import is_urdf_model, load_urdf_model   # `urdf: PATH`: the URDF is the model
+    if is_urdf_model(path):
+        return load_urdf_model(path)
     try:
         with open(path, 'rb') as f:
             raw = f.read()
