@@ -10,7 +10,9 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 PROG = 'ul-inverse'
-# settings that may stand in a ROS parameter file beside the model's parameters
+RETIME_CHECK_DT = 0.01   # s: retime checks the limits on solves at this step at least
+
+
 class CliError(Exception):
     """A user-facing failure: printed as one line, exit status ``code``."""
 
@@ -42,8 +44,61 @@ def load_problem(system: str, params_file: str | None, *, compiled: bool | None 
 
 def _trajectory(model, path: str):
     from ..core.files import read_trajectory
-    data = read_trajectory(path, model.output_names)
+    data = read_plain_csv_trajectory(path, model.output_names)
+    if data is None:
+        data = read_trajectory(path, model.output_names)
     return data.trajectory()
+
+
+# translate() with this deletes every character a plain CSV body may hold
+_NOT_PLAIN_CSV = str.maketrans('', '', '0123456789.eE+-,\n')
+
+
+def read_plain_csv_trajectory(path: str, output_names: Sequence[str]):
+    """``core.files.read_trajectory`` for the common file, several times faster: a CSV whose
+    header follows its comment lines (if any) and whose every other line holds one plain
+    number per column (digits, sign, point, exponent; no blank or further comment lines,
+    quotes, spaces, lone CR), lines ended by LF or CRLF.
+    The same numbers (``float`` of each cell), the same row numbers and the same checks and
+    messages (``_table_to_trajectory``); None for any other file, which read_trajectory
+    then reads (with its messages for whatever is wrong with it)."""
+    from ..core import files
+    if path.lower().endswith(('.yaml', '.yml')):
+        return None
+    try:
+        text = files._read_text(path)
+    except files.InputError:
+        return None
+    if '\r' in text:     # CRLF line ends (csv.writer's), not a lone CR
+        text = text.replace('\r\n', '\n')
+    first = 1             # the header's row number: after comment lines at the top
+    head, newline, body = text.partition('\n')
+    while head.lstrip().startswith('#') and '"' not in head:
+        first += 1
+        head, newline, body = body.partition('\n')
+    header = [h.strip() for h in head.split(',')]
+    if (not newline or not body or '"' in head or '#' in head or '\r' in head
+            or not all(header) or len(set(header)) != len(header)):
+        return None
+    body = body[:-1] if body.endswith('\n') else body
+    if body.translate(_NOT_PLAIN_CSV):
+        return None
+    lines = body.split('\n')
+    commas = len(header) - 1
+    if any(line.count(',') != commas for line in lines):   # also: no blank line
+        return None
+    import numpy as np
+    cells = body.replace('\n', ',').split(',')
+    try:
+        values = np.fromiter(map(float, cells), dtype=float, count=len(cells))
+    except ValueError:
+        return None
+    if not np.all(np.isfinite(values)):
+        return None
+    columns = np.ascontiguousarray(values.reshape(len(lines), len(header)).T)
+    table = {name: columns[i] for i, name in enumerate(header)}
+    rows = list(range(first + 1, first + 1 + len(lines)))
+    return files._table_to_trajectory(path, table, rows, tuple(output_names))
 
 
 def cmd_analyze(args) -> int:
@@ -119,7 +174,18 @@ def _rest_to_analyze(model, problem):
 def cmd_solve(args) -> int:
     from ..core.solver import Options, solve
     model, problem = load_problem(args.system, args.params)
-    traj = _trajectory(model, args.trajectory)
+    if args.retime:             # the fastest timing of the path within the limits
+        from ..core.retime import PathInfeasible
+        from .retiming import report, retimed
+        try:
+            data, retiming = retimed(problem, args.trajectory, args.limits,
+                                     dt=max(args.dt, RETIME_CHECK_DT))
+        except PathInfeasible as exc:
+            raise CliError(str(exc), 1) from None
+        report(retiming)
+        traj = data.trajectory()
+    else:
+        traj = _trajectory(model, args.trajectory)
     options = Options(dt=args.dt, method=args.method)
     from ..core.analysis import check_rank_condition
     problem_msg = check_rank_condition(problem, traj.derivative(traj.t0, 0)[0],
@@ -157,14 +223,13 @@ def write_result(path: str | None, model, result) -> str | None:
         write_result_mcap(path, model, result)
         return path
     if path is None:
-        import io
         import csv
-        w = csv.writer(sys.stdout)
-        w.writerow(['t'] + [f'q.{n}' for n in model.q_names] + [f'v.{n}' for n in model.v_names]
-                   + [f'u.{n}' for n in model.u_names])
         import numpy as np
-        for row in np.column_stack([result.t, result.q, result.v, result.u]):
-            w.writerow([repr(float(x)) for x in row])
+        from ..core.files import result_csv_header, result_csv_rows
+        csv.writer(sys.stdout).writerow(result_csv_header(model.q_names, model.v_names,
+                                                          model.u_names))
+        for block in result_csv_rows(np.column_stack([result.t, result.q, result.v, result.u])):
+            sys.stdout.write(block)
         return '<stdout>'
     write_result_csv(path, result.t, result.q, result.v, result.u, model.q_names,
                      model.v_names, model.u_names)
@@ -211,7 +276,15 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument('--dt', type=float, default=1e-3)
     s.add_argument('--method', default=DEFAULT_METHOD, choices=sorted(METHODS))
     s.add_argument('--out', help='result file (.csv, or .mcap); default: CSV on stdout')
+    s.add_argument('--retime', action='store_true', help='solve the fastest timing of the '
+                   'path within the limits (see retime)')
+    s.add_argument('--limits', help='with --retime: limits file (default: '
+                   'config/limits/<system>.yaml)')
     s.set_defaults(func=cmd_solve)
+    from .retiming import add_arguments, cmd_retime
+    r = sub.add_parser('retime', help='the fastest timing of a path within the limits')
+    add_arguments(r)
+    r.set_defaults(func=lambda a: cmd_retime(a, load_problem, CliError))
     for name in DELEGATED:
         sub.add_parser(name, add_help=False, help=f'see {PROG} {name} --help')
     return parser

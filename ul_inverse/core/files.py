@@ -217,6 +217,29 @@ def read_params(path: str) -> dict[str, Any]:
     return out
 
 
+RESULT_BLOCK_ROWS = 4096    # rows formatted per block by result_csv_rows
+
+
+def result_csv_header(names_q, names_v, names_u) -> list[str]:
+    return (['t'] + [f'q.{n}' for n in names_q] + [f'v.{n}' for n in names_v]
+            + [f'u.{n}' for n in names_u])
+
+
+def result_csv_rows(data):
+    """The data rows of a result CSV as text blocks: every value written as ``repr`` of the
+    float (the shortest string that reads back as the same float64), comma-separated, each
+    row ended by CRLF as ``csv.writer`` ends them: the bytes of ``csv.writer`` with
+    ``repr(float(x))`` per value, from one C-level ``%`` formatting per block of rows
+    instead of a Python call per value (about 20x faster)."""
+    data = np.asarray(data, dtype=float)
+    if data.ndim != 2 or data.size == 0:
+        return
+    row = ','.join(['%r'] * data.shape[1]) + '\r\n'
+    for start in range(0, len(data), RESULT_BLOCK_ROWS):
+        block = data[start:start + RESULT_BLOCK_ROWS]
+        yield (row * len(block)) % tuple(block.ravel().tolist())
+
+
 def write_result_csv(path: str, t, q, v, u, names_q, names_v, names_u, *,
                      status_comment: str | None = None) -> None:
     """Header t, q.<name>.., v.<name>.., u.<name>..; refuses to write non-finite values."""
@@ -227,9 +250,7 @@ def write_result_csv(path: str, t, q, v, u, names_q, names_v, names_u, *,
     with open(tmp, 'w', newline='') as f:
         if status_comment:
             f.write(f'# {status_comment}\n')
-        w = csv.writer(f)
-        w.writerow(['t'] + [f'q.{n}' for n in names_q] + [f'v.{n}' for n in names_v]
-                   + [f'u.{n}' for n in names_u])
-        for row in data:
-            w.writerow([repr(float(x)) for x in row])
+        csv.writer(f).writerow(result_csv_header(names_q, names_v, names_u))
+        for block in result_csv_rows(data):
+            f.write(block)
     os.replace(tmp, path)

@@ -732,9 +732,9 @@ def retime_goal(problem: Problem, y0: Sequence[float], y1: Sequence[float], limi
     return retime(problem, RestToRest(y0, y1, t0, T), limits, options)
 
 
-def write_trajectory_csv(path: str, data: TrajectoryData) -> None:
-    """The samples as a trajectory file (t, outputs, then _dot and _ddot where present)."""
-    import csv
+def trajectory_table(data: TrajectoryData) -> tuple[list[str], np.ndarray]:
+    """(header, rows) of samples as a trajectory file: t, the outputs, then _dot and _ddot
+    where present."""
     names = list(data.names)
     header = ['t'] + names
     cols = [data.t[:, None], data.y]
@@ -744,11 +744,23 @@ def write_trajectory_csv(path: str, data: TrajectoryData) -> None:
     if data.ydd is not None:
         header += [f'{n}_ddot' for n in names]
         cols.append(data.ydd)
-    table = np.hstack(cols)
+    return header, np.hstack(cols)
+
+
+def write_trajectory_csv(path: str | None, data: TrajectoryData) -> None:
+    """The samples as a trajectory file at ``path`` (written whole, then renamed), or on
+    stdout (None), every value at full precision."""
+    import csv
+    import sys
+    header, table = trajectory_table(data)
+    if path is None:
+        w = csv.writer(sys.stdout)
+        w.writerow(header)
+        w.writerows([repr(float(x)) for x in row] for row in table)
+        return
     tmp = path + '.part'
     with open(tmp, 'w', newline='') as f:
         w = csv.writer(f)
         w.writerow(header)
-        for row in table:
-            w.writerow([repr(float(x)) for x in row])
+        w.writerows([repr(float(x)) for x in row] for row in table)
     os.replace(tmp, path)
