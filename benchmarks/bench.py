@@ -76,29 +76,173 @@ def best_of(fn, repeats: int) -> float:
     return min(times)
 
 
-def bench_method(problem, traj, method: str, repeats: int) -> dict:
+# Variants of the kernel, measured side by side, each adding one change to the one after it:
+# 'before'        the kernel before 0.3: full Newton (a Jacobian and an LU per iteration),
+#                 the row-wise LU, built without kernel.FAST_CFLAGS
+# 'full-rowwise'  the same, built with FAST_CFLAGS (-ftree-vectorize)
+# 'full'          and the column-wise LU (the same numbers as the two above)
+# 'chord'         and one Jacobian per step (the default)
+VARIANTS = ('chord', 'full', 'full-rowwise', 'before')
+NEWTON_OF = {'chord': 'chord', 'full': 'full', 'full-rowwise': 'full-rowwise',
+             'before': 'full-rowwise'}
+
+
+def problem_before(problem):
+    """The problem with a kernel built as before 0.3 (without FAST_CFLAGS)."""
+    from ul_inverse.core import kernel as kernel_module
+    before = Problem(problem.model, problem.params)
+    saved = kernel_module.FAST_CFLAGS
+    kernel_module.FAST_CFLAGS = ()
+    try:
+        before.kernel       # built (or loaded) now, with the flags of before
+    finally:
+        kernel_module.FAST_CFLAGS = saved
+    return before
+
+
+def bench_method(problem, traj, method: str, repeats: int,
+                 variants: tuple[str, ...] = VARIANTS) -> dict:
+    """The 2 s window per kernel variant, the variants interleaved in every repeat (a loaded
+    machine slows them alike); the top-level figures are those of the first variant."""
     options = Options(dt=DT, method=method)
     start = consistent_start(problem, traj, options)
     steps = int(WINDOW / DT)
-    out_holder = {}
+    problems = {v: problem_before(problem) if v == 'before' else problem for v in variants}
+    outs, times, cpu = {}, {v: [] for v in variants}, {v: [] for v in variants}
 
-    def window():
-        stepper = InverseStepper(problem, options, start.state.copy())
-        out_holder['out'] = stepper.advance(traj, steps)[2]
-    window()                          # warm (library loaded, caches filled)
-    t_window = best_of(window, repeats)
-    out = out_holder['out']
+    def window(variant):
+        stepper = InverseStepper(problems[variant], options, start.state.copy())
+        problems[variant].kernel.newton = NEWTON_OF[variant]
+        outs[variant] = stepper.advance(traj, steps)[2]
+    for v in variants:
+        window(v)                     # warm (library loaded, caches filled)
+    for _ in range(repeats):
+        for v in variants:
+            t0, c0 = time.perf_counter(), time.thread_time()
+            window(v)
+            times[v].append(time.perf_counter() - t0)
+            cpu[v].append(time.thread_time() - c0)
+    main = variants[0]
     tracemalloc.start()
-    window()
+    window(main)
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
-    return {
-        'steps_per_s': steps / t_window,
-        'window_2s_ms': t_window * 1e3,
-        'newton_iters_per_step': out.newton_iterations / max(out.steps, 1),
-        'status': 'ok' if out.steps == steps else f'stopped after {out.steps} steps',
-        'peak_python_memory_kb': peak / 1024,
-    }
+    problem.kernel.newton = NEWTON_OF[main]
+    per_variant = {}
+    for v in variants:
+        out, t_window = outs[v], min(times[v])
+        per_variant[v] = {
+            'steps_per_s': steps / t_window,
+            'window_2s_ms': t_window * 1e3,
+            'window_2s_cpu_ms': min(cpu[v]) * 1e3,   # CPU time of the thread: less noisy
+            'newton_iters_per_step': out.newton_iterations / max(out.steps, 1),
+            'jacobians_per_step': out.jacobian_evaluations / max(out.steps, 1),
+            'steps_redone_by_full_newton': out.redone,
+            'status': 'ok' if out.steps == steps else f'stopped after {out.steps} steps',
+        }
+    ref = outs[variants[-1]]
+    for v in variants[:-1]:       # the same solutions? (to rounding: u's floor is eps M q / h^2)
+        n = min(outs[v].steps, ref.steps)
+        a, b, L = outs[v].z[:n], ref.z[:n], problem.sym.layout
+        per_variant[v][f'max_abs_dq_vs_{variants[-1]}'] = float(
+            np.max(np.abs(a[:, L.q] - b[:, L.q]), initial=0.0))
+        scale = np.maximum(np.max(np.abs(b[:, L.u]), axis=0, initial=0.0), 1e-300)
+        per_variant[v][f'max_rel_du_vs_{variants[-1]}'] = float(np.max(
+            np.max(np.abs(a[:, L.u] - b[:, L.u]), axis=0, initial=0.0) / scale, initial=0.0))
+        per_variant[v][f'speedup_vs_{variants[-1]}'] = \
+            per_variant[variants[-1]]['window_2s_ms'] / per_variant[v]['window_2s_ms']
+        per_variant[v][f'cpu_speedup_vs_{variants[-1]}'] = \
+            per_variant[variants[-1]]['window_2s_cpu_ms'] / per_variant[v]['window_2s_cpu_ms']
+    top = ('steps_per_s', 'window_2s_ms', 'window_2s_cpu_ms', 'newton_iters_per_step', 'status')
+    return {**{k: per_variant[main][k] for k in top},
+            'newton': main, 'peak_python_memory_kb': peak / 1024, 'variants': per_variant}
+
+
+# --instructions: the window's instructions, counted by valgrind (cachegrind): exact and
+# repeatable where a loaded machine makes times vary by 2x. A small C program calls ul_window
+# on inputs written by Python (the start and the motion of bench_method), once per variant.
+HARNESS_C = r"""
+#include <stdio.h>
+#include <stdlib.h>
+int ul_window(int N, int n, int m, int nz, int ng, int k, const double* alpha, double h,
+              const double* p, const double* gam, const double* gamdd, double* qh, double* vh,
+              double* zp, int np, double rtol, double atol, int max_iter, int check_margins,
+              int newton, double* zout, double* gout, int* iters, int* info);
+static double* rd(FILE* f, int n) {
+  double* a = malloc(sizeof(double) * (n + 1));
+  for (int i = 0; i < n; ++i) if (fscanf(f, "%lf", &a[i]) != 1) exit(2);
+  return a;
+}
+int main(int argc, char** argv) {   /* data file, newton, calls (0: the set-up alone) */
+  FILE* f = fopen(argv[1], "r");
+  int N, n, m, nz, ng, k, np, npl, max_iter, newton = atoi(argv[2]), calls = atoi(argv[3]);
+  double h, rtol, atol;
+  if (fscanf(f, "%d %d %d %d %d %d %d %d %d %lf %lf %lf", &N, &n, &m, &nz, &ng, &k, &np, &npl,
+             &max_iter, &h, &rtol, &atol) != 12) return 2;
+  double *alpha = rd(f, k + 1), *p = rd(f, npl), *gam = rd(f, N * m), *gdd = rd(f, N * m);
+  double *qh = rd(f, k * n), *vh = rd(f, k * n), *zp = rd(f, 3 * nz);
+  double *z = malloc(sizeof(double) * N * nz), *g = malloc(sizeof(double) * N * ng);
+  int *it = malloc(sizeof(int) * N), info[8];
+  for (int c = 0; c < calls; ++c)
+    ul_window(N, n, m, nz, ng, k, alpha, h, p, gam, gdd, qh, vh, zp, np, rtol, atol, max_iter,
+              1, newton, z, g, it, info);
+  return 0;
+}
+"""
+
+
+def count_instructions(problem, traj, method: str, variants: tuple[str, ...]) -> dict | None:
+    """Instructions of one 2 s window per variant (valgrind), or None without valgrind."""
+    import shutil
+    import subprocess
+    import tempfile
+    from ul_inverse.core import kernel as kernel_module
+    from ul_inverse.core.kernel import BDF_ALPHA, NEWTON, kernel_source
+    cc, valgrind = kernel_module._compiler(), shutil.which('valgrind')
+    if cc is None or valgrind is None:
+        return None
+    options = Options(dt=DT, method=method)
+    start = consistent_start(problem, traj, options)
+    steps, k, L = int(WINDOW / DT), METHODS[method], problem.sym.layout
+    t = start.state.t + DT * np.arange(1, steps + 1)
+    arrays = [BDF_ALPHA[k], problem.p, traj.derivative(t, 0), traj.derivative(t, 2),
+              start.state.qh, start.state.vh, start.state.zp]
+    counts = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        data = os.path.join(tmp, 'window.txt')
+        with open(data, 'w') as f:
+            f.write(f'{steps} {L.n} {L.m} {L.nz} {problem.kernel.ng} {k} {start.state.npred} '
+                    f'{len(problem.p)} {options.max_iter} {DT!r} {options.rtol!r} '
+                    f'{options.atol!r}\n')
+            for a in arrays:
+                f.write(' '.join(map(repr, np.ravel(a).tolist())) + '\n')
+        with open(os.path.join(tmp, 'harness.c'), 'w') as f:
+            f.write(HARNESS_C)
+        with open(os.path.join(tmp, 'kernel.c'), 'w') as f:
+            f.write(kernel_source(problem.sym))
+        base = [f for f in kernel_module.CFLAGS if f not in ('-fPIC', '-shared')]
+        for v in variants:
+            exe = os.path.join(tmp, 'before' if v == 'before' else 'now')
+            if not os.path.exists(exe):
+                flags = base + ([] if v == 'before' else list(kernel_module.FAST_CFLAGS))
+                subprocess.run([cc, *flags, '-o', exe, os.path.join(tmp, 'harness.c'),
+                                os.path.join(tmp, 'kernel.c'), '-lm'], check=True)
+            ir = []
+            for calls in (0, 1):
+                proc = subprocess.run([valgrind, '--tool=cachegrind', '--cache-sim=no',
+                                       '--cachegrind-out-file=/dev/null', exe, data,
+                                       str(NEWTON[NEWTON_OF[v]]), str(calls)],
+                                      capture_output=True, text=True, check=True)
+                line = [ln for ln in proc.stderr.splitlines() if 'I   refs' in ln
+                        or 'I refs' in ln][-1]
+                ir.append(int(line.split(':')[-1].replace(',', '').strip()))
+            counts[v] = {'instructions_per_window': ir[1] - ir[0],
+                         'instructions_per_step': (ir[1] - ir[0]) / steps}
+    ref = variants[-1]
+    for v in variants[:-1]:
+        counts[v][f'fewer_instructions_vs_{ref}'] = \
+            counts[ref]['instructions_per_window'] / counts[v]['instructions_per_window']
+    return counts
 
 
 def bench_fd_baseline(problem, traj, steps: int) -> dict:
@@ -141,12 +285,18 @@ def main(argv) -> int:
     parser = argparse.ArgumentParser(prog='benchmarks/run')
     parser.add_argument('--quick', action='store_true', help='fewer systems, methods, repeats')
     parser.add_argument('--systems', nargs='*')
+    parser.add_argument('--variants', nargs='+', choices=VARIANTS, default=list(VARIANTS),
+                        help='kernel variants to measure side by side (the first one gives the '
+                        'top-level figures; the last one is the reference of the comparisons)')
+    parser.add_argument('--repeats', type=int, help='repeats per window (best of)')
+    parser.add_argument('--instructions', action='store_true',
+                        help='also count the instructions of each variant\'s window (valgrind)')
     args = parser.parse_args(argv)
     systems = args.systems or (['overhead_crane', 'two_mass', 'elastic_arm', 'rotary_crane',
                                 'ship', 'aircraft',
                                 os.path.join(ROOT, 'config', 'models', 'overhead_crane.yaml')])
     methods = ['euler', 'bdf2', 'bdf4'] if args.quick else list(METHODS)
-    repeats = 3 if args.quick else 7
+    repeats = args.repeats or (3 if args.quick else 7)
     fd_steps = 30 if args.quick else 100
     results = []
     for system in systems:
@@ -166,7 +316,11 @@ def main(argv) -> int:
         for method in methods:
             entry = {'system': system_name, 'method': method, 'dt': DT,
                      'compiled': problem.kernel.compiled, 'kernel_load_s': build_s}
-            entry.update(bench_method(problem, traj, method, repeats))
+            entry.update(bench_method(problem, traj, method, repeats, tuple(args.variants)))
+            if args.instructions and problem.kernel.compiled:
+                counts = count_instructions(problem, traj, method, tuple(args.variants))
+                for v, c in (counts or {}).items():
+                    entry['variants'][v].update(c)
             entry['baseline'] = fd
             entry['speedup_vs_baseline'] = entry['steps_per_s'] / fd['steps_per_s']
             entry['real_time_factor'] = entry['steps_per_s'] * DT
@@ -175,6 +329,11 @@ def main(argv) -> int:
             results.append(entry)
     doc = {'machine': machine(), 'results': results,
            'max_rss_mb': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-           'notes': 'one core; best of repeated runs; baselines measured in this run'}
+           'notes': 'one core; best of repeated runs; baselines measured in this run; '
+                    'variants: the kernel, each adding one change to the next, interleaved in '
+                    'every repeat: before (0.2: full Newton, row-wise LU, built without '
+                    '-ftree-vectorize), full-rowwise (built with it), full (and the '
+                    'column-wise LU), chord (and one Jacobian per step: the default); '
+                    '*_cpu_ms: CPU time of the thread, less disturbed by other load'}
     print(json.dumps(doc, indent=2))
     return 0
