@@ -37,3 +37,18 @@ def rel_max_error(x, ref):
 def fitted_order(dts, errors):
     """Slope of log(error) against log(dt), least squares."""
     return float(np.polyfit(np.log(dts), np.log(errors), 1)[0])
+
+
+def cubic_output_model():
+    """two_mass whose output is x2^3: C = [0, 3 x2^2] is singular where x2 = 0."""
+    import casadi as ca
+    from ul_inverse.core.model import Equations, Model
+    from ul_inverse.core.models import get_model
+    base = get_model('two_mass')
+
+    def equations(s):
+        eq = base.equations(s)
+        return Equations(M=eq.M, Q=eq.Q, Phi=ca.vertcat(s.q[1] ** 3))
+    return Model(name='cubic', q_names=base.q_names, v_names=base.v_names,
+                 u_names=base.u_names, output_names=('s3',), parameters=base.parameters,
+                 equations=equations, nominal=lambda p, y0=None, yd=None: np.array([0.5, 1.0]))

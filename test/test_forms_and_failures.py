@@ -1,10 +1,8 @@
 """The multiplier form against the paper's D-projection form; failures part-way."""
-import casadi as ca
 import numpy as np
 import pytest
 
-from helpers import Sinusoid
-from ul_inverse.core.model import Equations, Model, Parameter
+from helpers import Sinusoid, cubic_output_model
 from ul_inverse.core.models import get_model
 from ul_inverse.core.projection import choose_partition, solve_projection
 from ul_inverse.core.solver import Options, Problem, solve
@@ -35,18 +33,6 @@ def test_the_multiplier_form_gives_the_projection_form_solution(name, method):
 def test_partitioning_picks_the_well_conditioned_columns():
     C = np.array([[1e-9, 0.0, 2.0, 0.0], [0.0, 1e-9, 0.0, 3.0]])
     assert choose_partition(C) == (0, 1)
-
-
-def cubic_output_model() -> Model:
-    """two_mass whose output is x2^3: C = [0, 3 x2^2] is singular where x2 = 0."""
-    base = get_model('two_mass')
-
-    def equations(s):
-        eq = base.equations(s)
-        return Equations(M=eq.M, Q=eq.Q, Phi=ca.vertcat(s.q[1] ** 3))
-    return Model(name='cubic', q_names=base.q_names, v_names=base.v_names,
-                 u_names=base.u_names, output_names=('s3',), parameters=base.parameters,
-                 equations=equations, nominal=lambda p, y0=None, yd=None: np.array([0.5, 1.0]))
 
 
 def test_a_singular_constraint_part_way_stops_with_the_time_and_keeps_the_solved_part():

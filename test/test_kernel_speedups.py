@@ -4,19 +4,17 @@ kernel cache found without generating the kernel's source."""
 import csv
 import io
 
-import casadi as ca
 import numpy as np
 import pytest
 
-from helpers import rel_max_error
+from helpers import cubic_output_model, rel_max_error
 from ul_inverse.app import cli
 from ul_inverse.core import files, kernel
 from ul_inverse.core.files import read_trajectory, result_csv_header, write_result_csv
-from ul_inverse.core.model import Equations, Model
 from ul_inverse.core.models import get_model
 from ul_inverse.core.solver import InverseStepper, Options, Problem, consistent_start, solve
 from ul_inverse.core.trajectory import Hold, Piecewise, RestToRest
-from ul_inverse.paths import config_dir, example_trajectory
+from ul_inverse.paths import example_trajectory
 
 SYSTEMS = {   # example file -> (system, structural overrides)
     'two_mass': ('two_mass', {}),
@@ -125,18 +123,6 @@ def test_the_python_twin_runs_chord_newton_as_the_compiled_kernel():
 
 
 # --- failures at the same step ----------------------------------------------------------
-
-def cubic_output_model() -> Model:
-    """two_mass whose output is x2^3: C = [0, 3 x2^2] is singular where x2 = 0."""
-    base = get_model('two_mass')
-
-    def equations(s):
-        eq = base.equations(s)
-        return Equations(M=eq.M, Q=eq.Q, Phi=ca.vertcat(s.q[1] ** 3))
-    return Model(name='cubic', q_names=base.q_names, v_names=base.v_names,
-                 u_names=base.u_names, output_names=('s3',), parameters=base.parameters,
-                 equations=equations, nominal=lambda p, y0=None, yd=None: np.array([0.5, 1.0]))
-
 
 def drop(y0, depth, hold=0.5, duration=1.0):
     y1 = [y0[0], y0[1], y0[2] - depth]
