@@ -120,3 +120,43 @@ def errors(name: str, spacing: float | None, dt: float, method: str) -> tuple[fl
     peak = np.max(np.abs(exact), axis=0)
     rel = np.abs(result.u - exact) / peak
     return float(np.max(rel)), float(np.max(rel[:5])), float(np.max(peak))
+
+
+class LaneChange:
+    """The ship's point P at U = 3 m/s north, moving ``width`` east in ``duration`` s."""
+
+    def __init__(self, U=3.0, width=5.0, t1=5.0, duration=40.0, t_end=50.0):
+        self.U, self.width, self.t1, self.T = U, width, t1, duration
+        self.shape = RestToRest([0.0], [width], t1, duration)
+        self.t0, self.t_end, self.m = 0.0, t_end, 2
+
+    def derivative(self, t, order):
+        t = np.atleast_1d(np.asarray(t, float))
+        x = self.U * t if order == 0 else np.full_like(t, self.U) if order == 1 else 0 * t
+        y = self.shape.derivative(t, order)[:, 0]
+        if order == 0:
+            y = np.where(t < self.t1, 0.0, np.where(t > self.t1 + self.T, self.width, y))
+        return np.column_stack([x, y])
+
+
+class Climb:
+    """The aircraft at V0 north, climbing 30 m from 1000 m in 10 s from t = 2 s, wings level."""
+    V = 53.64
+
+    def __init__(self):
+        self.climb = RestToRest([-1000.0], [-1030.0], 2.0, 10.0)
+        self.t0, self.t_end, self.m = 0.0, 14.0, 4
+
+    def derivative(self, t, order):
+        t = np.atleast_1d(np.asarray(t, float))
+        x = self.V * t if order == 0 else np.full_like(t, self.V) if order == 1 else 0 * t
+        z = self.climb.derivative(t, order)[:, 0]
+        if order == 0:
+            z = np.where(t < 2.0, -1000.0, np.where(t > 12.0, -1030.0, z))
+        return np.column_stack([x, 0 * t, z, 0 * t])
+
+
+def sampled(motion, spacing):
+    """The motion as samples of y, y', y'' every ``spacing`` seconds."""
+    t = motion.t0 + spacing * np.arange(int(round((motion.t_end - motion.t0) / spacing)) + 1)
+    return Sampled(t, motion.derivative(t, 0), motion.derivative(t, 1), motion.derivative(t, 2))

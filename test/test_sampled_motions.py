@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import yaml
 
-from sampled_support import CASES, errors, problem
+from sampled_support import CASES, Climb, LaneChange, errors, problem
 from ul_inverse.core.models import get_model
 from ul_inverse.core.modelfile import load_model_file
 from ul_inverse.core.sampled import Sampled
@@ -42,6 +42,19 @@ def test_samples_cost_no_more_than_a_rounding_floor_over_the_methods_own_error(
     kink = KINK if CASES[name].hold and spacing >= 10e-3 else 0.0
     assert sampled <= 1.1 * exact_motion + FLOOR + kink
     assert first_sampled <= 1.1 * first_exact + FLOOR        # no start-up layer
+
+
+@pytest.mark.parametrize('method', ('euler', 'bdf4'))
+@pytest.mark.parametrize('dt', (0.25e-3, 20e-3), ids=('dt0.25ms', 'dt20ms'))
+@pytest.mark.parametrize('spacing', (1e-3, 20e-3), ids=('samples1ms', 'samples20ms'))
+@pytest.mark.parametrize('name', CASES)
+def test_the_finest_and_the_coarsest_steps_cost_no_more_than_the_floor_either(
+        name, spacing, dt, method):
+    exact_motion, first_exact, _ = errors(name, None, dt, method)
+    sampled, first_sampled, _ = errors(name, spacing, dt, method)
+    kink = KINK if CASES[name].hold and spacing >= 10e-3 else 0.0
+    assert sampled <= 1.1 * exact_motion + FLOOR + kink
+    assert first_sampled <= 1.1 * first_exact + FLOOR
 
 
 @pytest.mark.parametrize('spacing', (1e-3, 10e-3), ids=('samples1ms', 'samples10ms'))
@@ -144,23 +157,6 @@ def test_rounded_samples_are_not_followed_into_their_noise():
 
 # --- vehicles: the sampled motion against the same motion given analytically ----------------
 
-class LaneChange:
-    """The ship's point P at U = 3 m/s north, moving ``width`` east in ``duration`` s."""
-
-    def __init__(self, U=3.0, width=5.0, t1=5.0, duration=40.0, t_end=50.0):
-        self.U, self.width, self.t1, self.T = U, width, t1, duration
-        self.shape = RestToRest([0.0], [width], t1, duration)
-        self.t0, self.t_end, self.m = 0.0, t_end, 2
-
-    def derivative(self, t, order):
-        t = np.atleast_1d(np.asarray(t, float))
-        x = self.U * t if order == 0 else np.full_like(t, self.U) if order == 1 else 0 * t
-        y = self.shape.derivative(t, order)[:, 0]
-        if order == 0:
-            y = np.where(t < self.t1, 0.0, np.where(t > self.t1 + self.T, self.width, y))
-        return np.column_stack([x, y])
-
-
 def analytic_and_sampled(system, motion, spacing, dt=10e-3):
     """The solutions of the motion as a function and as samples ``spacing`` apart."""
     t = spacing * np.arange(int(round(motion.t_end / spacing)) + 1)
@@ -180,20 +176,6 @@ def test_a_ship_lane_change_from_samples_gives_the_analytic_inputs(spacing):
 
 @pytest.mark.parametrize('spacing', (1e-3, 20e-3), ids=('samples1ms', 'samples20ms'))
 def test_an_aircraft_climb_from_samples_gives_the_analytic_inputs(spacing):
-    V = 53.64
-    climb = RestToRest([-1000.0], [-1030.0], 2.0, 10.0)
-
-    class Climb:
-        t0, t_end, m = 0.0, 14.0, 4
-
-        def derivative(self, t, order):
-            t = np.atleast_1d(np.asarray(t, float))
-            x = V * t if order == 0 else np.full_like(t, V) if order == 1 else 0 * t
-            z = climb.derivative(t, order)[:, 0]
-            if order == 0:
-                z = np.where(t < 2.0, -1000.0, np.where(t > 12.0, -1030.0, z))
-            return np.column_stack([x, 0 * t, z, 0 * t])
-
     a, b = analytic_and_sampled('aircraft', Climb(), spacing)
     # aileron and rudder stay 0 in a straight climb: compared with the elevator's scale
     peak = np.maximum(np.max(np.abs(a.u), axis=0), [0.03, 0.03, 0.03, 1.0])
