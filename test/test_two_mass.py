@@ -63,4 +63,5 @@ def test_counters_are_bounded():
     assert c.steps == len(result.t) - 1 == 2000
     # a linear problem: one Newton step solves, the second confirms
     assert c.newton_iterations <= 2 * c.steps
-    assert c.residual_evaluations == c.jacobian_evaluations == c.newton_iterations
+    assert c.residual_evaluations == c.newton_iterations
+    assert c.steps <= c.jacobian_evaluations <= c.newton_iterations     # chord: one a step

@@ -230,7 +230,8 @@ def result_csv_rows(data):
     float (the shortest string that reads back as the same float64), comma-separated, each
     row ended by CRLF as ``csv.writer`` ends them: the bytes of ``csv.writer`` with
     ``repr(float(x))`` per value, from one C-level ``%`` formatting per block of rows
-    instead of a Python call per value (about 20x faster)."""
+    instead of Python calls per value and per row (2-3x faster than that); what is left is
+    mostly repr's own shortest round-trip conversion of each float."""
     data = np.asarray(data, dtype=float)
     if data.ndim != 2 or data.size == 0:
         return

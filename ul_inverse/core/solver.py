@@ -87,7 +87,7 @@ class Counters:
         self.steps += out.steps
         self.newton_iterations += out.newton_iterations
         self.residual_evaluations += out.evaluations
-        self.jacobian_evaluations += out.evaluations
+        self.jacobian_evaluations += out.jacobian_evaluations
 
 
 @dataclass(frozen=True)
