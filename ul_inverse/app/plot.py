@@ -1,4 +1,4 @@
-"""``ul-inverse plot BAG``: the plot of a recorded bag (``bag.plot``)."""
+"""``ul-inverse plot BAG``: the plot of a recorded bag (``app.bagplot``)."""
 from __future__ import annotations
 
 import argparse
