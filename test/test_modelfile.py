@@ -188,3 +188,10 @@ def test_parameters_of_a_model_file_can_be_overridden(tmp_path):
     assert values['c'] == 20.0 and values['m1'] == 2.0 and values['k'] == 100.0
     with pytest.raises(ModelError, match="unknown parameter 'mass'"):
         model.parameter_values({'mass': 1.0})
+
+
+def test_an_empty_value_is_a_missing_key_not_an_internal_error(tmp_path):
+    path = tmp_path / 'empty.yaml'
+    path.write_text('name:\ncoordinates: [x]\n')
+    with pytest.raises(ModelError, match=r"empty.yaml: missing key 'inputs'"):
+        load_model_file(str(path))

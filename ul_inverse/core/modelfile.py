@@ -61,18 +61,46 @@ class Text:
     line: int
 
 
+def read_mapping(path: str, raw: bytes, what: str) -> tuple[dict, dict]:
+    """The YAML mapping of a model file: (data with Text scalars, line of each key);
+    ModelError with the line for binary data, bad YAML or a document that is not a
+    mapping (``what``: the keys a user should see named)."""
+    if b'\x00' in raw:
+        raise ModelError(f'{path}: not a YAML model file (binary data)')
+    try:
+        node = yaml.compose(raw.decode('utf-8'), Loader=yaml.SafeLoader)
+    except (UnicodeDecodeError, yaml.YAMLError) as exc:
+        mark = getattr(exc, 'problem_mark', None)
+        where = f'line {mark.line + 1}: ' if mark else ''
+        raise ModelError(f'{path}: {where}not valid YAML') from None
+    if not isinstance(node, yaml.MappingNode):
+        raise ModelError(f'{path}: a model file is a YAML mapping ({what}, ...)')
+    doc = _plain(node, path)
+    lines = {k.value: k.start_mark.line + 1 for k, _ in node.value}
+    return doc, lines
+
+
 def _plain(node: yaml.Node, path: str) -> Any:
-    """YAML node -> Python data with Text for every scalar (keeps line numbers)."""
+    """YAML node -> Python data with Text for every scalar (keeps line numbers); an empty
+    value is None."""
     if isinstance(node, yaml.MappingNode):
         out = {}
         for k, v in node.value:
             key = _plain(k, path)
-            out[key.value if isinstance(key, Text) else key] = _plain(v, path)
+            key = key.value if isinstance(key, Text) else key
+            if not isinstance(key, (str, int, float, bool)) or key is None:
+                raise _fail(path, k.start_mark.line + 1, 'a key must be a plain name')
+            out[key] = _plain(v, path)
         return out
     if isinstance(node, yaml.SequenceNode):
         return [_plain(v, path) for v in node.value]
-    value = yaml.safe_load(yaml.serialize(node)) if node.tag != 'tag:yaml.org,2002:str' else node.value
-    return Text(value, node.start_mark.line + 1)
+    line = node.start_mark.line + 1
+    if node.tag == 'tag:yaml.org,2002:str':
+        return Text(node.value, line)
+    try:
+        return Text(yaml.safe_load(yaml.serialize(node)) if node.value != '' else None, line)
+    except yaml.YAMLError:
+        raise _fail(path, line, f'not a YAML value: {node.value!r}') from None
 
 
 def _fail(path: str, line: int, message: str) -> ModelError:
@@ -192,19 +220,7 @@ def load_model_file(path: str) -> Model:
             raw = f.read()
     except OSError as exc:
         raise InputError(f'{path}: cannot read model file ({exc.strerror or exc})') from exc
-    if b'\x00' in raw:
-        raise ModelError(f'{path}: not a YAML model file (binary data)')
-    try:
-        text = raw.decode('utf-8')
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
-    except (UnicodeDecodeError, yaml.YAMLError) as exc:
-        mark = getattr(exc, 'problem_mark', None)
-        where = f'line {mark.line + 1}: ' if mark else ''
-        raise ModelError(f'{path}: {where}not valid YAML') from None
-    if not isinstance(node, yaml.MappingNode):
-        raise ModelError(f'{path}: a model file is a YAML mapping (coordinates, inputs, ...)')
-    doc = _plain(node, path)
-    lines = {k.value: k.start_mark.line + 1 for k, _ in node.value}
+    doc, lines = read_mapping(path, raw, 'coordinates, inputs')
     for key in doc:
         if key not in KEYS:
             raise _fail(path, lines.get(key, 1), f'unknown key {key!r} (known: {", ".join(sorted(KEYS))})')

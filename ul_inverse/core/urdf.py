@@ -75,7 +75,8 @@ import yaml
 
 from .files import InputError
 from .model import Equations, Margin, Model, ModelError, Parameter, Symbols, lagrange
-from .modelfile import CONSTANTS, FUNCTIONS, ExpressionParser, Text, _fail, _parameters
+from .modelfile import (CONSTANTS, FUNCTIONS, ExpressionParser, Text, _fail, _parameters,
+                        read_mapping)
 
 KEYS = {'name', 'description', 'urdf', 'joints', 'actuated', 'outputs', 'parameters',
         'reflected_inertia', 'springs', 'damping', 'input_scale', 'gravity', 'margins',
@@ -185,46 +186,12 @@ def _read(path: str, what: str, error: type) -> bytes:
 
 
 def _yaml(path: str, raw: bytes) -> tuple[dict, dict]:
-    if b'\x00' in raw:
-        raise ModelError(f'{path}: not a YAML model file (binary data)')
-    try:
-        node = yaml.compose(raw.decode('utf-8'), Loader=yaml.SafeLoader)
-    except (UnicodeDecodeError, yaml.YAMLError) as exc:
-        mark = getattr(exc, 'problem_mark', None)
-        where = f'line {mark.line + 1}: ' if mark else ''
-        raise ModelError(f'{path}: {where}not valid YAML') from None
-    if not isinstance(node, yaml.MappingNode):
-        raise ModelError(f'{path}: a model file is a YAML mapping (urdf, actuated, outputs, ...)')
-    doc = _plain(node, path)
-    lines = {k.value: k.start_mark.line + 1 for k, _ in node.value if isinstance(k, yaml.ScalarNode)}
+    doc, lines = read_mapping(path, raw, 'urdf, actuated, outputs')
     for k in doc:
         if k not in KEYS:
             raise _fail(path, lines.get(k, 1), f'unknown key {k!r} for a URDF model file '
                         f'(known: {", ".join(sorted(KEYS))})')
     return doc, lines
-
-
-def _plain(node: yaml.Node, path: str) -> Any:
-    """YAML node -> Python data with Text for every scalar (keeps line numbers); as
-    modelfile's, and an empty value is None (not a parse error)."""
-    if isinstance(node, yaml.MappingNode):
-        out = {}
-        for k, v in node.value:
-            key = _plain(k, path)
-            key = key.value if isinstance(key, Text) else key
-            if not isinstance(key, (str, int, float, bool)) or key is None:
-                raise _fail(path, k.start_mark.line + 1, 'a key must be a plain name')
-            out[key] = _plain(v, path)
-        return out
-    if isinstance(node, yaml.SequenceNode):
-        return [_plain(v, path) for v in node.value]
-    line = node.start_mark.line + 1
-    if node.tag == 'tag:yaml.org,2002:str':
-        return Text(node.value, line)
-    try:
-        return Text(yaml.safe_load(yaml.serialize(node)) if node.value != '' else None, line)
-    except yaml.YAMLError:
-        raise _fail(path, line, f'not a YAML value: {node.value!r}') from None
 
 
 @dataclass
