@@ -194,7 +194,7 @@ class Piecewise:
             tb = self.starts[i + 1] if i + 1 < len(self.pieces) else math.inf
             before = self.pieces[i - 1] if i else None
             after = self.pieces[i + 1] if i + 1 < len(self.pieces) else None
-            if all(p is None or _rest_at(p, t) for p, t in ((before, ta), (after, tb))):
+            if all(p is None or rest_at(p, t) for p, t in ((before, ta), (after, tb))):
                 out.append((ta, tb))
         return out
 
@@ -246,7 +246,7 @@ class OnGrid:
         return derivatives_at(self.traj, round(t / self.dt) * self.dt, upto, side)
 
 
-def _rest_at(traj: Trajectory, t: float) -> bool:
+def rest_at(traj: Trajectory, t: float) -> bool:
     """Derivatives 1..4 of ``traj`` vanish at t (relative to 1 + |gamma|)."""
     d = derivatives_at(traj, t, 4)
     return bool(np.all(np.abs(d[1:]) <= REST_TOL * (1.0 + np.max(np.abs(d[0])))))
