@@ -18,6 +18,10 @@ BAD = [
      'point 0: 2 positions for 3 joint names'),
     (['goal', 'overhead_crane', '--to', '1', '0', '-6', '--duration', '1.5'],
      'the solver cannot follow it: (infeasible|failed) at t='),
+    # solvable, but beyond config/limits/overhead_crane.yaml (the node's default limits)
+    (['goal', 'overhead_crane', '--to', '2', '1', '-1', '--duration', '2'],
+     r'it needs more than the machine has: (input|rate of) F1 .*\(retime:=true would slow '
+     r'it down to fit\)'),
 ]
 
 
@@ -39,8 +43,9 @@ def test_bad_goals_are_refused_and_the_node_keeps_running(tmp_path):
             assert loop.procs['feedforward'].running()
         ff_log = loop.tail('feedforward')
         assert ff_log.count('refused') == len(BAD), ff_log
+        # within the limits (in 1.5 s the girder would need 6 kN: measured)
         loop.start('good', ['goal', 'overhead_crane', '--to', '0.5', '0.5', '-1.5',
-                            '--duration', '1.5', '--wait', '--linger', '0'])
+                            '--duration', '4', '--wait', '--linger', '0'])
         assert loop.wait('good', 60) == 0, loop.tail('good')
         assert loop.wait('plant', 90) == 0, loop.tail('plant')
         assert loop.procs['feedforward'].running()

@@ -15,14 +15,19 @@ def test_replayed_goals_reproduce_the_recorded_control(tmp_path):
     # two stamped goals, the second replacing the first in mid-motion at t = 3 s
     second = ['goal', 'overhead_crane', '--to', '0.5', '-1.0', '-2.0', '--duration', '3',
               '--at', '3.0', '--wait']
+    # about determinism, not limits: the second goal needs 830 N of F1 (measured), beyond
+    # config/limits/overhead_crane.yaml, so the feedforwards apply none
     res, live, model, problem = loop_run(sc, tmp_path, name='live', early_goals=[second],
-                                         sim_duration=7.0)
+                                         sim_duration=7.0, ff_params={'limits_file': 'none'},
+                                         plant_params={'limits_file': 'none'})
     assert len(live['goals']) == 2
     with Loop(tmp_path / 'replay-logs') as loop:
         loop.start('feedforward', ['feedforward', *ros_args({'system': sc.system,
-                                                             'use_sim_time': True})])
+                                                             'use_sim_time': True,
+                                                             'limits_file': 'none'})])
         loop.start('plant', ['plant', *ros_args({'system': sc.system, 'sim_time': True,
                                                  'wait_for_goals': 2, 'duration': 7.0,
+                                                 'limits_file': 'none',
                                                  **sc.plant_params})])
         loop.start('recorder', ['record', '-o', str(tmp_path / 'replayed.mcap'), 'control',
                                 'desired_outputs', 'feedforward/status'])

@@ -15,9 +15,12 @@ def test_a_goal_replaced_mid_motion_keeps_u_smooth_and_the_plant_on_track(tmp_pa
               '--wait']
     # paced at real time, so that the second goal (sent 1 s after the first) comes in
     # mid-motion
+    # about the splice, not the limits: the second goal needs 460 N of F1 (measured), beyond
+    # config/limits/overhead_crane.yaml, so neither node applies limits here
     res, run, model, problem = loop_run(sc, tmp_path, extra_goals=[(1.0, second)],
-                                        sim_duration=9.0,
-                                        plant_params={'real_time_factor': 1.0})
+                                        sim_duration=9.0, ff_params={'limits_file': 'none'},
+                                        plant_params={'real_time_factor': 1.0,
+                                                      'limits_file': 'none'})
     status = run['status'][-1]
     assert status['goals_accepted'] == '2', status
     t_s = float(status['goal_t_splice'])

@@ -94,6 +94,8 @@ class RetimeOptions:
     nonuniform: bool = True     # refine the uniform factor per node
     nodes: int = NODES
     spacing: float | None = None   # s, of the samples written; None: the input's
+    orders: int | None = None      # columns per output written (1: y; 2: y, y'; 3: y, y',
+                                   # y''); None: those the input gave
     max_factor: float = MAX_FACTOR
 
 
@@ -666,7 +668,7 @@ def _deliver(search: _Search, law: TimeLaw, original: Evaluation, factor: float)
         laws += [(_slower(uniform, j), j) for j in range(tries)]
     for trial, steps in laws:
         data = sample(Retimed(path, trial, search.rate), _spacing(path, search.options),
-                      _orders(path), search.problem.model.output_names)
+                      _orders(path, search.options), search.problem.model.output_names)
         traj = data.trajectory()
         ev, res = search.run(traj, trial, 0.0)
         if ev.feasible:
@@ -694,8 +696,10 @@ def _spacing(path: Trajectory, options: RetimeOptions) -> float:
         else DEFAULT_SPACING
 
 
-def _orders(path: Trajectory) -> int:
+def _orders(path: Trajectory, options: RetimeOptions) -> int:
     """How many columns per output the samples carry (y; y, y'; y, y', y'')."""
+    if options.orders is not None:
+        return int(options.orders)
     return int(getattr(path, 'given', 3))
 
 

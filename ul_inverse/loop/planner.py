@@ -25,6 +25,13 @@ w] from a little before the current root to the end of the window.
   follow ('infeasible' or 'failed' status) is refused with ``GoalError`` and the plan
   stays as it was.
 
+Limits (``PlannerConfig.limits``, ``goal_limits.py``): the solved plan of a goal, from its
+splice on, must keep every input, input rate and margin within them, else the goal is
+refused naming the limit (``LimitError``; a transition is lengthened first, as for a
+solver failure). With ``retime``, ``fit`` first retimes a goal of several points to the
+shortest timing within the limits, and a single point whose join breaks a limit is reached
+by the shortest join that does not (doubling, then bisection of its duration).
+
 Vehicles (a planner that starts in steady motion: ``start_velocity`` not 0, the default of
 models with a ``steady_motion`` such as the ship and the aircraft) hold steady straight
 motion instead of rest: gamma(t) = y0 + y0' (t - t0), the bank angle held. A goal may then
@@ -44,7 +51,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Sequence
 
 import numpy as np
@@ -54,7 +61,9 @@ from ..core.kernel import PREDICTOR_DEPTH, STATUS_MARGIN, STATUS_OK
 from ..core.solver import (METHODS, InverseStepper, Options, Problem, State,
                            consistent_start)
 from ..core.trajectory import (JOIN_ORDER, Hold, Join, OnGrid, Piecewise, Shifted, Steady,
-                               derivatives_at)
+                               derivatives_at, rest_at)
+from ..core.limits import Limits
+from .goal_limits import Fitted, LimitError, check_plan, fit_goal, refusal
 from .goals import Goal, GoalError, check_goal, goal_shape
 from .settings import FEEDFORWARD, defaults
 
@@ -67,6 +76,8 @@ TRANSITION_ACCEL = 0.5      # output units/s^2: longer transitions for larger di
 TRANSITION_TRIES = 4        # doublings of the transition time before the goal is refused
 SETTLE = 0.5                # s, solved past a goal's last point when it is checked
 STOP_TIME = 1.0             # s, first try of the stop inserted when a window fails
+MAX_JOIN_FACTOR = 64.0      # retime: the longest join to a point, in times the one asked
+JOIN_RTOL = 0.02            # retime: the join's duration is bisected to this share
 
 
 # --- the planner ----------------------------------------------------------------------------
@@ -123,6 +134,8 @@ class PlannerConfig:
     transition_time: float = _FF['transition_time']
     check_horizon: float = _FF['check_horizon']
     full_resolve: bool = _FF['full_resolve']
+    limits: Limits | None = None    # a goal's plan must stay within them (goal_limits.py)
+    retime: bool = _FF['retime']    # a goal beyond them is retimed, not refused
     transition_accel: float = TRANSITION_ACCEL
     settle: float = SETTLE
     match_tol: float = MATCH_TOL
@@ -203,6 +216,7 @@ class Planner:
         self.last_window: WindowReport | None = None
         self.last_goal: GoalReport | None = None
         self.last_error: str = ''
+        self.last_limit: str = ''           # the limit the last refused plan broke
         y0, v0 = start_motion(self.model, start_outputs, start_velocity, self.default_outputs)
         self.start_outputs, self.start_velocity = y0, v0
         self.under_way = moving(v0)
@@ -394,13 +408,32 @@ class Planner:
         self.last_error += '; no stop could be solved either: holding the last valid row'
 
     # --- goals -----------------------------------------------------------------------------
-    def submit(self, goal: Goal, t_now: float) -> GoalReport:
-        """Splice ``goal`` into the plan (see the module docstring); GoalError if refused."""
+    def fit(self, goal: Goal) -> Fitted:
+        """The goal as it will be followed: with ``retime`` and limits, retimed to them
+        (``goal_limits.fit_goal``; takes a few solves), else as it is. Call before
+        ``submit`` (which needs the time after this); GoalError if no timing helps."""
+        cfg = self.config
+        if cfg.limits is None or not cfg.retime:
+            return Fitted(goal)
+        try:
+            g = check_goal(goal, self.model.output_names, moving_end=self.under_way)
+            fitted = fit_goal(self.problem, cfg.limits, g, free_ends=self.under_way,
+                              method=cfg.method)
+            return fitted if fitted.changed else replace(fitted, goal=goal)
+        except GoalError as exc:
+            self.refused(exc)
+            raise
+
+    def submit(self, goal: Goal, t_now: float, note: str = '') -> GoalReport:
+        """Splice ``goal`` into the plan (see the module docstring); GoalError if refused.
+        ``note`` (what ``fit`` did) leads the report's note."""
         try:
             report = self._submit(goal, t_now)
         except GoalError as exc:
             self.refused(exc)
             raise
+        if note:
+            report = replace(report, note=f'{note}; {report.note}')
         self.counters.goals_accepted += 1
         self.last_goal = report
         return report
@@ -424,8 +457,13 @@ class Planner:
         t_first = start + g.time_from_start[0]
         d_plan = derivatives_at(self.plan, t_s, JOIN_ORDER)
         if t_first >= t_s + MIN_JOIN:
-            return self._try(g, t_s, k_s, shape, d_plan, shift=start, transition=None,
-                             notes=notes)
+            try:
+                return self._try(g, t_s, k_s, shape, d_plan, shift=start, transition=None,
+                                 notes=notes)
+            except LimitError:
+                if not (cfg.retime and len(g.time_from_start) == 1):
+                    raise
+            return self._slowest_join(g, t_s, k_s, shape, d_plan, start, t_first, notes)
         d_first = derivatives_at(shape, shape.t0, 2)
         if self._matches(d_plan[:3], d_first):
             return self._try(g, t_s, k_s, shape, d_plan, shift=t_s - shape.t0,
@@ -454,6 +492,46 @@ class Planner:
                 T *= 2
         raise GoalError(f'{last} (also with transitions up to {T / 2:.3g} s)')
 
+    def _check_limits(self, plan: Piecewise, k_s: int, k_start: int, rows: np.ndarray
+                      ) -> None:
+        """The new rows from the splice on (with the row before it, for the rates) within
+        the limits, else LimitError naming the limit."""
+        both = np.vstack([self.row(k_start)[None, :], rows])
+        t = (k_start + np.arange(len(both))) * self.dt
+        i = max(k_s - k_start - 1, 0)
+        evaluation = check_plan(self.problem, self.config.limits, plan, t[i:], both[i:])
+        if not evaluation.feasible:
+            self.last_limit = evaluation.worst.describe()
+            raise refusal(evaluation, self.config.retime)
+
+    def _slowest_join(self, g: Goal, t_s: float, k_s: int, shape: Any, d_plan: np.ndarray,
+                      start: float, t_first: float, notes: list[str]) -> GoalReport:
+        """A point to reach at t_first whose join breaks a limit (``retime``): the shortest
+        join within the limits, its duration doubled, then bisected to JOIN_RTOL (a join
+        from a motion bulges more the longer it is: a longer one may fail otherwise)."""
+        D = t_first - t_s
+
+        def attempt(factor: float, commit: bool) -> GoalReport | None:
+            shift = start + self.dt * self.grid_ceil((factor - 1.0) * D)
+            try:
+                return self._try(g, t_s, k_s, shape, d_plan, shift=shift, transition=None,
+                                 notes=list(notes), commit=commit)
+            except GoalError:       # a limit, or a longer join the solver cannot follow
+                return None
+
+        lo, hi = 1.0, 2.0
+        while attempt(hi, commit=False) is None:
+            lo, hi = hi, 2.0 * hi
+            if hi > MAX_JOIN_FACTOR:
+                raise LimitError(f'even a join {lo:g} times longer ({lo * D:.4g} s) needs '
+                                 f'more than the machine has: {self.last_limit}')
+        while hi - lo > JOIN_RTOL * hi:
+            mid = 0.5 * (lo + hi)
+            lo, hi = (lo, mid) if attempt(mid, commit=False) is not None else (mid, hi)
+        report = attempt(hi, commit=True)
+        return replace(report, note=f'retimed: reaches the point {hi * D:.4g} s after the '
+                                    f'splice (asked {D:.4g} s); ' + report.note)
+
     def _matches(self, d_plan: np.ndarray, d_first: np.ndarray) -> bool:
         tol = self.config.match_tol
         return bool(np.all(np.abs(d_plan - d_first) <= tol * (1.0 + np.abs(d_first))))
@@ -476,7 +554,7 @@ class Planner:
 
     def _try(self, g: Goal, t_s: float, k_s: int, shape: Any, d_plan: np.ndarray, *,
              shift: float, transition: float | None, notes: list[str],
-             blend_to: float | None = None) -> GoalReport:
+             blend_to: float | None = None, commit: bool = True) -> GoalReport:
         """Build the spliced plan, solve it through the goal, accept it or raise.
         ``blend_to``: join the goal where it is at that time (not at its first point)."""
         cfg = self.config
@@ -492,7 +570,11 @@ class Planner:
                                                                  JOIN_ORDER)), goal_traj]
         else:
             d_goal = np.zeros_like(d_plan)
-            if single:
+            if single or rest_at(shape, shape.t0):
+                # to rest there (to the 8th derivative; a goal that leaves rest joins it
+                # C4, as at a start): its 5th..8th derivatives at the start are those of its
+                # departure, which a Join would carry back over the whole transition as
+                # swings of the inputs before the goal has begun
                 d_goal[0] = g.positions[0]
             else:
                 d_goal[:] = derivatives_at(shape, shape.t0, JOIN_ORDER)
@@ -514,11 +596,16 @@ class Planner:
         report, rows = self._solve(plan, k_start, k_end)
         if not report.ok:
             raise GoalError(f'the solver cannot follow it: {report.message}')
+        if cfg.limits is not None:
+            self._check_limits(plan, k_s, k_start, rows)
         if transition:
             notes.append(f'its first point (time_from_start {g.time_from_start[0]:g} s) is '
                          f'not where the plan is: transition of {transition:.3g} s inserted')
         if k_goal_end > k_end:
             notes.append(f'checked up to t={k_end * self.dt:.6g} s only (check_horizon)')
+        if not commit:
+            return GoalReport(t_splice=t_s, t_first=t_first, t_end=t_end, transition=None,
+                              delay=0.0, note='', check=report)
         self.plan = plan
         keep = min(len(rows), max(k_s - k_start, 0) + self.n_window)
         self._commit(k_start, rows[:keep], keep_from=self.k_root)

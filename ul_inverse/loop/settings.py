@@ -40,6 +40,9 @@ COMMON = (
     Setting('start_velocity', (), 'rates of the outputs at start: that steady straight '
             'motion (default: the model\'s steady motion, the ship and the aircraft; else '
             'rest)'),
+    Setting('limits_file', '', 'limits of the inputs, their rates and the margins (a limits '
+            'file; empty: the shipped config/limits/<system>.yaml if there is one; none: no '
+            'limits)'),
 )
 
 FEEDFORWARD = COMMON + (
@@ -61,6 +64,10 @@ FEEDFORWARD = COMMON + (
     Setting('status_rate', 2.0, 'rate of feedforward/status [Hz, wall clock]', 0.01, 100.0),
     Setting('time_origin', -1.0, 'ROS time of planner time 0 [s]; < 0: 0 under '
             'use_sim_time, else the start second', -1.0, 1e10),
+    Setting('retime', False, 'a goal beyond the limits is slowed down to fit them (the '
+            'shortest timing; its status says the new duration), not refused'),
+    Setting('feedback_reserve', 0.05, 'share of each input range and rate limit the '
+            'feedforward leaves to the plant\'s feedback', 0.0, 0.9),
     Setting('min_goal_interval', MIN_INTERVAL, 'shortest time between two goal solves [s, wall]; a '
             'waiting goal that a newer one replaces is dropped', 0.0, 10.0),
 )

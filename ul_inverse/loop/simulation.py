@@ -17,6 +17,7 @@ import casadi as ca
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 
+from ..core.limits import Limits
 from ..core.solver import Problem, steady_state
 from .gains import Gains
 
@@ -61,16 +62,17 @@ def initial_state(problem: Problem, start_outputs: np.ndarray, *,
 
 
 def step_function(problem: Problem) -> ca.Function:
-    """One step of the closed loop: (x, w, P, h) -> (x_next, u) with x = [q, v],
-    w = [u_ff, q_d, v_d] at the start of the step, P = [p, Kp, Kd, Ky, Kyd] (matrices
-    flattened column-major). u is the feedback law of ``Gains``, held over the step; x_next
-    the classical RK4 step of q' = A v, v' = M^-1 Q (``Symbolic.f_forward``)."""
+    """One step of the closed loop: (x, w, P, h) -> (x_next, u, u_cmd) with x = [q, v],
+    w = [u_ff, q_d, v_d] at the start of the step, P = [p, Kp, Kd, Ky, Kyd, u_min, u_max]
+    (matrices flattened column-major). u_cmd is the feedback law of ``Gains``, u = min(max(
+    u_cmd, u_min), u_max) what the drives give (saturation; +-inf: none), held over the
+    step; x_next the classical RK4 step of q' = A v, v' = M^-1 Q (``Symbolic.f_forward``)."""
     sym = problem.sym
     n, m = problem.model.n, problem.model.m
     npar = sym.pvec.numel()
     x = ca.SX.sym('x', 2 * n)
     w = ca.SX.sym('w', m + 2 * n)
-    P = ca.SX.sym('P', npar + 2 * m * n + 2 * m * m)
+    P = ca.SX.sym('P', npar + 2 * m * n + 2 * m * m + 2 * m)
     h = ca.SX.sym('h')
     p = P[:npar]
     off = npar
@@ -79,6 +81,7 @@ def step_function(problem: Problem) -> ca.Function:
         mats.append(ca.reshape(P[off:off + rows * cols], rows, cols))
         off += rows * cols
     Kp, Kd, Ky, Kyd = mats
+    u_min, u_max = P[off:off + m], P[off + m:off + 2 * m]
     u_ff, q_d, v_d = w[:m], w[m:m + n], w[m + n:]
     q, v = x[:n], x[n:]
     Phi = ca.Function('Phi', [sym.s.q, sym.pvec], [sym.Phi])
@@ -87,9 +90,10 @@ def step_function(problem: Problem) -> ca.Function:
         dq = q_d - q
     else:                   # along the desired body axes (see Gains)
         dq = ca.solve(ca.Function('A', [sym.s.q, sym.pvec], [sym.A])(q_d, p), q_d - q)
-    u = (u_ff + ca.mtimes(Kp, dq) + ca.mtimes(Kd, v_d - v)
-         + ca.mtimes(Ky, Phi(q_d, p) - Phi(q, p))
-         + ca.mtimes(Kyd, ca.mtimes(C(q_d, p), v_d) - ca.mtimes(C(q, p), v)))
+    u_cmd = (u_ff + ca.mtimes(Kp, dq) + ca.mtimes(Kd, v_d - v)
+             + ca.mtimes(Ky, Phi(q_d, p) - Phi(q, p))
+             + ca.mtimes(Kyd, ca.mtimes(C(q_d, p), v_d) - ca.mtimes(C(q, p), v)))
+    u = ca.fmin(ca.fmax(u_cmd, u_min), u_max)
 
     def f(xx):
         qd, vd = sym.f_forward(xx[:n], xx[n:], u, p)
@@ -100,15 +104,25 @@ def step_function(problem: Problem) -> ca.Function:
     k3 = f(x + h / 2 * k2)
     k4 = f(x + h * k3)
     x_next = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return ca.Function('closed_loop_step', [x, w, P, h], [x_next, u])
+    return ca.Function('closed_loop_step', [x, w, P, h], [x_next, u, u_cmd])
+
+
+def input_bounds(model, limits: Limits | None) -> tuple[np.ndarray, np.ndarray]:
+    """(u_min, u_max) of the drives from the limits' input ranges (+-inf: unlimited)."""
+    lo, hi = np.full(model.m, -np.inf), np.full(model.m, np.inf)
+    for name, (a, b) in (limits.inputs.items() if limits is not None else ()):
+        j = model.u_names.index(name)
+        lo[j], hi[j] = a, b
+    return lo, hi
 
 
 class PlantSim:
     """The simulated machine: state (q, v) advanced by fixed RK4 steps of ``h`` seconds
-    under u = u_ff + feedback (``Gains``), the input held over each step."""
+    under u = u_ff + feedback (``Gains``) saturated at the input ranges of ``limits``, the
+    input held over each step. ``saturated`` counts the steps each input was cut."""
 
     def __init__(self, problem: Problem, q0: np.ndarray, v0: np.ndarray, *, h: float,
-                 gains: Gains | None = None):
+                 gains: Gains | None = None, limits: Limits | None = None):
         if not (h > 0 and math.isfinite(h)):
             raise ValueError(f'the integration step must be positive, got {h!r}')
         self.problem, self.h = problem, float(h)
@@ -116,6 +130,8 @@ class PlantSim:
         self.x = np.concatenate([np.asarray(q0, float), np.asarray(v0, float)])
         self._step = step_function(problem)
         self._runs: dict[int, ca.Function] = {}
+        self.bounds = input_bounds(problem.model, limits)
+        self.saturated = np.zeros(self.m, dtype=np.int64)
         self.set_gains(gains or Gains.zeros(self.n, self.m))
         self.steps = 0
 
@@ -123,7 +139,8 @@ class PlantSim:
         self.gains = gains
         self._P = np.concatenate([self.problem.p] + [np.asarray(a, float).ravel(order='F')
                                                      for a in (gains.Kp, gains.Kd,
-                                                               gains.Ky, gains.Kyd)])
+                                                               gains.Ky, gains.Kyd)]
+                                 + list(self.bounds))
 
     @property
     def q(self) -> np.ndarray:
@@ -142,8 +159,8 @@ class PlantSim:
             x = ca.MX.sym('x', 2 * self.n)
             W = ca.MX.sym('W', self.m + 2 * self.n, steps)
             P = ca.MX.sym('P', len(self._P))
-            X, U = acc(x, W, ca.repmat(P, 1, steps), ca.repmat(ca.MX(self.h), 1, steps))
-            self._runs[steps] = ca.Function('run', [x, W, P], [X, U])
+            X, U, C = acc(x, W, ca.repmat(P, 1, steps), ca.repmat(ca.MX(self.h), 1, steps))
+            self._runs[steps] = ca.Function('run', [x, W, P], [X, U, C])
         return self._runs[steps]
 
     def advance(self, u_ff: np.ndarray, q_d: np.ndarray, v_d: np.ndarray
@@ -152,9 +169,11 @@ class PlantSim:
         Returns (states after each step (N, 2n), inputs applied (N, m))."""
         W = np.hstack([np.atleast_2d(u_ff), np.atleast_2d(q_d), np.atleast_2d(v_d)]).T
         steps = W.shape[1]
-        X, U = self._run(steps)(self.x, W, self._P)
+        X, U, C = self._run(steps)(self.x, W, self._P)
         X = np.asarray(X).reshape(2 * self.n, steps, order='F').T
         U = np.asarray(U).reshape(self.m, steps, order='F').T
+        self.saturated += np.count_nonzero(np.asarray(C).reshape(self.m, steps, order='F').T
+                                           != U, axis=0)
         if not np.all(np.isfinite(X)):
             raise FloatingPointError(f'the simulation diverged (non-finite state) after '
                                      f'{self.steps} steps')

@@ -37,6 +37,7 @@ from ..core.analysis import pointwise, realization
 from ..core.solver import Problem
 from ..loop.goalqueue import GoalQueue, QueueFull, Waiting
 from ..loop.latency import MessageLatency
+from ..loop.goal_limits import node_limits, with_reserve
 from ..loop.goals import GoalError, check_goal
 from ..loop.planner import Planner, PlannerConfig
 from ..loop.settings import FEEDFORWARD
@@ -76,6 +77,7 @@ class FeedforwardNode(Node):
             f'{motion}, '
             f'{self.planner.options.method} dt={self.planner.dt:g} s, horizon '
             f'{self.planner.config.horizon:g} s, realization {self.realization}, '
+            f'{self._limits_phrase()}, '
             f'{"simulated time (answers every /clock tick)" if self.sim else "wall clock"}')
 
     def _make_planner(self, p: dict) -> None:
@@ -87,7 +89,10 @@ class FeedforwardNode(Node):
                                splice_lead=p['splice_lead'],
                                transition_time=p['transition_time'],
                                check_horizon=p['check_horizon'],
-                               full_resolve=p['full_resolve'])
+                               full_resolve=p['full_resolve'],
+                               limits=with_reserve(node_limits(self.model, p['limits_file']),
+                                                   p['feedback_reserve']),
+                               retime=p['retime'])
         self.replan_period = p['replan_period']
         self.stride = max(1, int(round(p['plan_step'] / p['dt'])))
         self.planner = Planner(self.problem, config, t_now=self._now(),
@@ -107,6 +112,13 @@ class FeedforwardNode(Node):
         self.goals = GoalQueue(min_interval=p['min_goal_interval'])   # goalqueue.py
         self.status_dirty, self.refusal_status_at = False, -math.inf
         self.refusal_logged = (-math.inf, 0)    # (when, refusals not logged since)
+
+    def _limits_phrase(self) -> str:
+        cfg = self.planner.config
+        if cfg.limits is None:
+            return 'no limits'
+        return (f'limits from {cfg.limits.where} '
+                f'(retime {"on" if cfg.retime else "off"})')
 
     def _make_io(self, p: dict) -> None:
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -266,9 +278,10 @@ class FeedforwardNode(Node):
 
     def _solve_goal(self, item) -> None:
         digest, received = item.tag
-        t = self.last_tick if (self.sim and self.last_tick is not None) else self._now()
         try:
-            report = self.planner.submit(item.goal, t)
+            fitted = self.planner.fit(item.goal)    # retimed to the limits (retime:=true)
+            t = self.last_tick if (self.sim and self.last_tick is not None) else self._now()
+            report = self.planner.submit(fitted.goal, t, note=fitted.note)
         except GoalError as exc:
             self._refused(digest, exc)
             return
@@ -276,7 +289,11 @@ class FeedforwardNode(Node):
         latency = 1e3 * (time.perf_counter() - received)
         self.goal_info.update(goal=digest, goal_status='accepted', goal_note=report.note,
                               goal_latency_ms=latency, goal_t_splice=report.t_splice,
-                              goal_t_first=report.t_first, goal_t_end=report.t_end)
+                              goal_t_first=report.t_first, goal_t_end=report.t_end,
+                              goal_duration=report.t_end - report.t_first,
+                              goal_given_duration=fitted.retiming.original_duration
+                              if fitted.changed else report.t_end - report.t_first,
+                              goal_retimed=fitted.changed)
         self.level, self.message = 'ok', (
             f'goal {digest} from t={report.t_splice:.6g} s, reaches its first point at '
             f'{report.t_first:.6g} s, ends {report.t_end:.6g} s: {report.note}')

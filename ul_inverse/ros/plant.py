@@ -32,6 +32,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from ..core.solver import Problem
+from ..loop.goal_limits import node_limits
 from ..loop.latency import LatencyStats, MessageLatency
 from ..loop.planner import default_rest, start_motion
 from ..loop.settings import PLANT
@@ -69,7 +70,8 @@ class PlantNode(Node):
                if np.any(self.start_rates) else '')
             + (f', own parameters {own}' if own else '') + ', '
             f'RK4 at {p["rate"]:g} Hz, tick {self.period_ns / 1e9:g} s, '
-            f'{"simulated time (lockstep)" if self.sim_time else "wall clock"}; '
+            f'{"simulated time (lockstep)" if self.sim_time else "wall clock"}, '
+            f'{self._saturation_phrase()}; '
             f'gains {self.sim.gains.as_mapping(model)}')
 
     def _make_sim(self, p: dict) -> None:
@@ -90,7 +92,9 @@ class PlantNode(Node):
         gains = self._declare_gains(nominal, q0, u0)
         if not p['feedback']:
             gains = gains_from_mapping(model, {})
-        self.sim = PlantSim(self.problem, q0, v0, h=self.h, gains=gains)
+        self.limits = node_limits(model, p['limits_file'])
+        self.sim = PlantSim(self.problem, q0, v0, h=self.h, gains=gains, limits=self.limits)
+        self.saturated_seen = self.sim.saturated.copy()     # at the last status
         self.hold_u, self.hold_q, self.hold_v = u0, q0, v0
         now = 0 if self.sim_time else self.get_clock().now().nanoseconds
         self.t0_ns = now - now % self.period_ns
@@ -150,6 +154,12 @@ class PlantNode(Node):
             self.create_timer(0.05, self.on_watchdog, clock=steady)
         else:
             self.create_timer(self.period_ns / 1e9, self.on_wall_timer)
+
+    def _saturation_phrase(self) -> str:
+        if self.limits is None or not self.limits.inputs:
+            return 'inputs not limited'
+        return 'inputs saturated at ' + ', '.join(
+            f'{name} [{lo:g}, {hi:g}]' for name, (lo, hi) in self.limits.inputs.items())
 
     def _declare_settings(self) -> dict:
         return declare_settings(self, PLANT)
@@ -248,6 +258,15 @@ class PlantNode(Node):
             values.update(self.stamp_age.summary('control_stamp_age'))
         level, message = ('ok', 'following the feedforward') if self.controls else \
             ('warn', 'no control from the feedforward yet')
+        for name, count in zip(self.model.u_names, self.sim.saturated):
+            values[f'saturated_steps_{name}'] = int(count)
+        cut = [name for name, now, then in zip(self.model.u_names, self.sim.saturated,
+                                               self.saturated_seen) if now > then]
+        self.saturated_seen = self.sim.saturated.copy()
+        if cut:
+            level, message = 'warn', (f'inputs saturated since the last status: '
+                                      f'{", ".join(cut)} (at the limits of '
+                                      f'{self.limits.where})')
         self.pub_status.publish(msgs.status_msg(self.t_ns, f'plant: {self.model.name}',
                                                 level, message, values))
 
