@@ -220,3 +220,31 @@ def test_a_point_reached_too_fast_is_reached_by_the_shortest_join_within_the_lim
                    positions=point.positions)
     with pytest.raises(GoalError, match=r'needs more than the machine has'):
         planner(problem, retime=False).submit(shorter, 0.0)
+
+
+def test_the_plant_saturates_at_the_input_ranges_and_counts_the_steps_cut():
+    from ul_inverse.loop.simulation import PlantSim
+    model = get_model('two_mass')
+    problem = Problem(model)
+    limits = node_limits(model, '')
+    lo, hi = file_limits('two_mass')[0]['F']
+    q0, v0 = np.zeros(model.n), np.zeros(model.n)
+    N = 200
+    cut = PlantSim(problem, q0, v0, h=1e-3, limits=limits)
+    X, U = cut.advance(np.full((N, 1), 5 * hi), np.zeros((N, model.n)), np.zeros((N, model.n)))
+    exact = PlantSim(problem, q0, v0, h=1e-3)       # no limits, the bound applied directly
+    Y, V = exact.advance(np.full((N, 1), hi), np.zeros((N, model.n)), np.zeros((N, model.n)))
+    assert np.all(U == hi) and np.array_equal(X, Y)
+    assert cut.saturated.tolist() == [N] and exact.saturated.tolist() == [0]
+    inside = PlantSim(problem, q0, v0, h=1e-3, limits=limits)
+    inside.advance(np.full((N, 1), 0.5 * (lo + hi) + 0.1), np.zeros((N, model.n)),
+                   np.zeros((N, model.n)))
+    assert inside.saturated.tolist() == [0]
+
+
+def test_the_aircraft_plant_limits_its_control_surfaces_at_delta_max():
+    model = get_model('aircraft')
+    limits = node_limits(model, '')
+    delta_max = Problem(model).params['delta_max']
+    for name in ('delta_a', 'delta_e', 'delta_r'):
+        assert limits.inputs[name] == (-delta_max, delta_max)

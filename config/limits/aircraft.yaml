@@ -5,6 +5,9 @@ limits:
   T: [0.0, 3000.0]     # N. reason: eta P / V at 53.64 m/s with P = 190 kW and a propeller
                        # efficiency eta = 0.85: 3011 N, rounded (an assumption: doc/models.md
                        # gives no engine; the trim needs 1498 N, the shipped sidestep 2759 N)
+  delta_a: [-0.5, 0.5] # rad. source: the model's delta_max (doc/models.md), the stops of the
+  delta_e: [-0.5, 0.5] # surfaces: what the plant saturates at (the feedforward keeps 10 %
+  delta_r: [-0.5, 0.5] # of it for the feedback: the margins below)
 rate_limits:
   delta_a: 1.0         # rad/s. reason: a surface servo of 57 deg/s (the F-16 model of
   delta_e: 1.0         # Stevens & Lewis uses 60-120 deg/s; a light aircraft's servos are
