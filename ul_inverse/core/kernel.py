@@ -27,6 +27,7 @@ import subprocess
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import casadi as ca
 import numpy as np
@@ -347,6 +348,29 @@ def _compiler() -> str | None:
     return cc
 
 
+def build_library(cc: str, stem: str, source: Callable[[], str], what: str) -> Path:
+    """The shared library ``<cache>/<stem>.so``, compiled from ``source()`` the first
+    time (fast flags, else the plain ones); RuntimeError naming ``what`` if it fails."""
+    folder = cache_dir()
+    lib_path = folder / f'{stem}.so'
+    if lib_path.exists():
+        return lib_path
+    folder.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=folder) as tmp:
+        src = Path(tmp) / 'lib.c'
+        src.write_text(source())
+        out = Path(tmp) / 'lib.so'
+        for flags in (CFLAGS + FAST_CFLAGS, CFLAGS):
+            proc = subprocess.run([cc, *flags, '-o', str(out), str(src), '-lm'],
+                                  capture_output=True, text=True)
+            if proc.returncode == 0:
+                break
+        if proc.returncode != 0:
+            raise RuntimeError(f'compiling {what} failed: {proc.stderr.strip()[:500]}')
+        os.replace(out, lib_path)   # atomic: concurrent builders agree
+    return lib_path
+
+
 def _load_library(sym: Symbolic):
     cc = _compiler()
     if cc is None:
@@ -355,24 +379,8 @@ def _load_library(sym: Symbolic):
     source = kernel_source(sym) if key is None else None
     if key is None:
         key = hashlib.sha256((source + ' '.join(CFLAGS + FAST_CFLAGS)).encode()).hexdigest()[:24]
-    folder = cache_dir()
-    lib_path = folder / f'{sym.model.name}-{key}.so'
-    if not lib_path.exists():
-        source = source or kernel_source(sym)
-        folder.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=folder) as tmp:
-            src = Path(tmp) / 'kernel.c'
-            src.write_text(source)
-            out = Path(tmp) / 'kernel.so'
-            for flags in (CFLAGS + FAST_CFLAGS, CFLAGS):
-                proc = subprocess.run([cc, *flags, '-o', str(out), str(src), '-lm'],
-                                      capture_output=True, text=True)
-                if proc.returncode == 0:
-                    break
-            if proc.returncode != 0:
-                raise RuntimeError(f'compiling the kernel of {sym.model.name} failed: '
-                                   f'{proc.stderr.strip()[:500]}')
-            os.replace(out, lib_path)   # atomic: concurrent builders agree
+    lib_path = build_library(cc, f'{sym.model.name}-{key}', lambda: source or kernel_source(sym),
+                             f'the kernel of {sym.model.name}')
     lib = ctypes.CDLL(str(lib_path))
     lib.ul_window.restype = ctypes.c_int
     dp, ip = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_int)

@@ -2,7 +2,8 @@
 
 * ``PlantSim`` integrates the model's forward dynamics q' = A v, M v' = Q(q, v, u)
   (``Symbolic.f_forward``) with the classical Runge-Kutta method of order 4 at a fixed
-  step, the input held over each step (a digital controller's zero-order hold).
+  step, the input held over each step (a digital controller's zero-order hold); the step
+  compiled as C (``plant_step.py``), CasADi's evaluation of it where there is no compiler.
 * under feedback ``Gains`` (``loop/gains.py``);
 * ``PlanTable`` holds the latest received plan (times and values) and interpolates it at
   the plant's time: cubic Hermite (with the velocities for positions, Catmull-Rom slopes
@@ -15,11 +16,11 @@ from typing import Sequence
 
 import casadi as ca
 import numpy as np
-from scipy.interpolate import CubicHermiteSpline
 
 from ..core.limits import Limits
 from ..core.solver import Problem, steady_state
 from .gains import Gains
+from .plant_step import compiled_step
 
 # --- the plant -----------------------------------------------------------------------------
 
@@ -122,7 +123,8 @@ class PlantSim:
     input held over each step. ``saturated`` counts the steps each input was cut."""
 
     def __init__(self, problem: Problem, q0: np.ndarray, v0: np.ndarray, *, h: float,
-                 gains: Gains | None = None, limits: Limits | None = None):
+                 gains: Gains | None = None, limits: Limits | None = None,
+                 compiled: bool | None = None):
         if not (h > 0 and math.isfinite(h)):
             raise ValueError(f'the integration step must be positive, got {h!r}')
         self.problem, self.h = problem, float(h)
@@ -130,6 +132,9 @@ class PlantSim:
         self.x = np.concatenate([np.asarray(q0, float), np.asarray(v0, float)])
         self._step = step_function(problem)
         self._runs: dict[int, ca.Function] = {}
+        # the step generated as C (plant_step.py), else CasADi's own evaluation of it
+        self._compiled = compiled_step(problem.model.name, self._step, compiled=compiled)
+        self.compiled = self._compiled is not None
         self.bounds = input_bounds(problem.model, limits)
         self.saturated = np.zeros(self.m, dtype=np.int64)
         self.set_gains(gains or Gains.zeros(self.n, self.m))
@@ -167,14 +172,17 @@ class PlantSim:
                 ) -> tuple[np.ndarray, np.ndarray]:
         """len(u_ff) steps; row j of the arguments is the reference at the start of step j.
         Returns (states after each step (N, 2n), inputs applied (N, m))."""
-        W = np.hstack([np.atleast_2d(u_ff), np.atleast_2d(q_d), np.atleast_2d(v_d)]).T
-        steps = W.shape[1]
-        X, U, C = self._run(steps)(self.x, W, self._P)
-        X = np.asarray(X).reshape(2 * self.n, steps, order='F').T
-        U = np.asarray(U).reshape(self.m, steps, order='F').T
-        self.saturated += np.count_nonzero(np.asarray(C).reshape(self.m, steps, order='F').T
-                                           != U, axis=0)
-        if not np.all(np.isfinite(X)):
+        W = np.hstack([np.atleast_2d(u_ff), np.atleast_2d(q_d), np.atleast_2d(v_d)])
+        steps = W.shape[0]
+        if self._compiled is not None:
+            X, U, C = self._compiled.run(self.x, W, self._P, self.h)
+        else:
+            X, U, C = self._run(steps)(self.x, W.T, self._P)
+            X = np.asarray(X).reshape(2 * self.n, steps, order='F').T
+            U = np.asarray(U).reshape(self.m, steps, order='F').T
+            C = np.asarray(C).reshape(self.m, steps, order='F').T
+        self.saturated += np.count_nonzero(C != U, axis=0)
+        if len(X) < steps or not np.all(np.isfinite(X)):
             raise FloatingPointError(f'the simulation diverged (non-finite state) after '
                                      f'{self.steps} steps')
         self.x = X[-1].copy()
@@ -188,23 +196,26 @@ class PlanTable:
     """Values at increasing times (a received plan), interpolated in between.
 
     ``update`` keeps the previous table for times before the new one starts (a plan that
-    arrives late still leaves the recent past covered)."""
+    arrives late still leaves the recent past covered). The slopes of the cubic Hermite
+    interpolation (the rates given, else Catmull-Rom) are computed once per table, and each
+    query touches only the intervals it falls in (the plant asks every tick)."""
 
     def __init__(self):
-        self.t: np.ndarray | None = None
-        self.values: np.ndarray | None = None
-        self.rates: np.ndarray | None = None
-        self._previous: tuple | None = None
+        self._tables: list[tuple] = []       # newest first, at most two
+
+    @property
+    def t(self) -> np.ndarray | None:
+        return self._tables[0][0] if self._tables else None
 
     def update(self, t: np.ndarray, values: np.ndarray, rates: np.ndarray | None = None
                ) -> None:
         t = np.asarray(t, dtype=float)
         if len(t) < 1 or np.any(np.diff(t) <= 0):
             return
-        if self.t is not None:
-            self._previous = (self.t, self.values, self.rates)
-        self.t, self.values = t, np.asarray(values, dtype=float)
-        self.rates = None if rates is None else np.asarray(rates, dtype=float)
+        values = np.asarray(values, dtype=float)
+        rates = None if rates is None else np.asarray(rates, dtype=float)
+        slopes = rates if rates is not None else _catmull_rom(t, values)
+        self._tables = [(t, values, slopes, rates)] + self._tables[:1]
 
     def covers(self, t: float) -> bool:
         return self.t is not None and self.t[0] - 1e-12 <= t <= self.t[-1] + 1e-12
@@ -213,28 +224,33 @@ class PlanTable:
         """(values, rates) at the times t (N,): the newest table that covers them all, or
         None. Values by cubic Hermite (with the rates, else Catmull-Rom slopes), rates
         linear."""
-        for table in ((self.t, self.values, self.rates), self._previous):
-            if table is None or table[0] is None:
-                continue
-            tt, vals, rates = table
+        t = np.asarray(t, dtype=float)
+        for tt, vals, slopes, rates in self._tables:
             if tt[0] - 1e-12 <= t[0] and t[-1] <= tt[-1] + 1e-12:
-                return _hermite(tt, vals, rates, np.clip(t, tt[0], tt[-1]))
+                return _hermite(tt, vals, slopes, rates, np.clip(t, tt[0], tt[-1]))
         return None
 
 
-def _hermite(tt: np.ndarray, vals: np.ndarray, rates: np.ndarray | None, t: np.ndarray):
+def _hermite(tt: np.ndarray, vals: np.ndarray, slopes: np.ndarray, rates: np.ndarray | None,
+             t: np.ndarray):
+    """The cubic Hermite interpolant of (tt, vals, slopes) at t within [tt[0], tt[-1]], and
+    the rates linear in between."""
     if len(tt) == 1:
         return (np.repeat(vals[:1], len(t), axis=0),
                 None if rates is None else np.repeat(rates[:1], len(t), axis=0))
-    slopes = rates if rates is not None else _catmull_rom(tt, vals)
-    values = CubicHermiteSpline(tt, vals, slopes, axis=0)(t)
+    i = np.clip(np.searchsorted(tt, t, side='right') - 1, 0, len(tt) - 2)
+    h = (tt[i + 1] - tt[i])[:, None]
+    s = (t - tt[i])[:, None] / h
+    s2, s3 = s * s, s * s * s
+    values = ((2 * s3 - 3 * s2 + 1) * vals[i] + (s3 - 2 * s2 + s) * h * slopes[i]
+              + (3 * s2 - 2 * s3) * vals[i + 1] + (s3 - s2) * h * slopes[i + 1])
     if rates is None:
         return values, None
-    return values, np.column_stack([np.interp(t, tt, rates[:, j]) for j in range(rates.shape[1])])
+    return values, (1 - s) * rates[i] + s * rates[i + 1]
 
 
 def _catmull_rom(tt: np.ndarray, vals: np.ndarray) -> np.ndarray:
     """Central differences (one-sided at the ends)."""
     lo = np.maximum(np.arange(len(tt)) - 1, 0)
     hi = np.minimum(np.arange(len(tt)) + 1, len(tt) - 1)
-    return (vals[hi] - vals[lo]) / (tt[hi] - tt[lo])[:, None]
+    return (vals[hi] - vals[lo]) / np.maximum(tt[hi] - tt[lo], 1e-300)[:, None]
