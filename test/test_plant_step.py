@@ -44,6 +44,9 @@ def test_the_compiled_step_is_casadis_step(system, kw):
         np.testing.assert_allclose(Xc, Xp, rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(Uc, Up, rtol=1e-12, atol=1e-12)
     assert np.any(Xc != np.concatenate([q0, v0]))      # it moved
+    for sim in (c, py):         # the outputs published: Phi of the state reached
+        np.testing.assert_allclose(sim.outputs(), sim.problem.Phi(sim.q), rtol=1e-13,
+                                   atol=1e-13)
 
 
 def test_saturation_is_the_same_on_both_paths():

@@ -20,16 +20,18 @@ import numpy as np
 
 from ..core.kernel import CFLAGS, FAST_CFLAGS, _compiler, build_library
 
+_DP = ctypes.POINTER(ctypes.c_double)
 DRIVER = r"""
 typedef long long int ulp_int;
 int ulp_step(const double** arg, double** res, ulp_int* iw, double* w, int mem);
 int ulp_step_work(ulp_int* sz_arg, ulp_int* sz_res, ulp_int* sz_iw, ulp_int* sz_w);
 
 /* N steps from x0 (nx): step j takes W[j*nw..] and P, writes the state after it to
- * X[j*nx..], the input applied to U[j*m..] and the input commanded to C[j*m..]. Returns the
+ * X[j*nx..], the input applied to U[j*m..], the input commanded to C[j*m..] and the outputs
+ * after it to y (overwritten: the last step's remain). Returns the
  * number of steps done: fewer than N where a state is not finite (NaN or inf). */
 int ulp_run(int N, int nx, int nw, int m, const double* x0, const double* W,
-            const double* P, double h, double* X, double* U, double* C) {
+            const double* P, double h, double* X, double* U, double* C, double* y) {
   ulp_int sz_arg, sz_res, sz_iw, sz_w;
   ulp_step_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
   ulp_int* iw = (ulp_int*)malloc(sizeof(ulp_int) * (size_t)(sz_iw + 1));
@@ -38,7 +40,7 @@ int ulp_run(int N, int nx, int nw, int m, const double* x0, const double* W,
   int j;
   for (j = 0; j < N; ++j) {
     const double* arg[4] = {x, W + (size_t)j * nw, P, &h};
-    double* res[3] = {X + (size_t)j * nx, U + (size_t)j * m, C + (size_t)j * m};
+    double* res[4] = {X + (size_t)j * nx, U + (size_t)j * m, C + (size_t)j * m, y};
     ulp_step(arg, res, iw, w, 0);
     x = X + (size_t)j * nx;
     int finite = 1;
@@ -60,7 +62,7 @@ def _source(step: ca.Function) -> str:
 
 def _renamed(step: ca.Function) -> ca.Function:
     """The step under the C name the driver calls."""
-    x, w, P, h = (ca.SX.sym(step.name_in(i), step.size_in(i)) for i in range(4))
+    x, w, P, h = (ca.SX.sym(step.name_in(i), step.size_in(i)) for i in range(step.n_in()))
     return ca.Function('ulp_step', [x, w, P, h], step.call([x, w, P, h]))
 
 
@@ -74,15 +76,15 @@ def _key(step: ca.Function) -> str:
 
 
 class CompiledStep:
-    """``run(x0, W, P, h)`` -> (X (N, nx), U (N, m), C (N, m)) of N steps, in C."""
+    """``run(x0, W, P, h)`` -> (X (N, nx), U (N, m), C (N, m), y (ny,)) of N steps, in C."""
 
-    def __init__(self, lib_path: Path, nx: int, nw: int, m: int):
-        self.nx, self.nw, self.m = nx, nw, m
+    def __init__(self, lib_path: Path, nx: int, nw: int, m: int, ny: int):
+        self.nx, self.nw, self.m, self.ny = nx, nw, m, ny
         self._lib = ctypes.CDLL(str(lib_path))
         dp = ctypes.POINTER(ctypes.c_double)
         i, d = ctypes.c_int, ctypes.c_double
         self._lib.ulp_run.restype = i
-        self._lib.ulp_run.argtypes = [i, i, i, i, dp, dp, dp, d, dp, dp, dp]
+        self._lib.ulp_run.argtypes = [i, i, i, i, dp, dp, dp, d, dp, dp, dp, dp]
 
     def run(self, x0: np.ndarray, W: np.ndarray, P: np.ndarray, h: float):
         """W (N, nw) row per step; the arrays after the steps done (all N unless a state
@@ -94,10 +96,11 @@ class CompiledStep:
         X = np.empty((N, self.nx))
         U = np.empty((N, self.m))
         C = np.empty((N, self.m))
-        ptr = lambda a: a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        y = np.empty(self.ny)
+        ptr = lambda a: a.ctypes.data_as(_DP)
         done = self._lib.ulp_run(N, self.nx, self.nw, self.m, ptr(x0), ptr(W), ptr(P),
-                                 float(h), ptr(X), ptr(U), ptr(C))
-        return X[:done], U[:done], C[:done]
+                                 float(h), ptr(X), ptr(U), ptr(C), ptr(y))
+        return X[:done], U[:done], C[:done], y
 
 
 def compiled_step(name: str, step: ca.Function, *, compiled: bool | None = None
@@ -112,4 +115,5 @@ def compiled_step(name: str, step: ca.Function, *, compiled: bool | None = None
         return None
     path = build_library(cc, f'{name}-plant-{_key(step)}', lambda: _source(step),
                          f'the plant step of {name}')
-    return CompiledStep(path, step.size1_in(0), step.size1_in(1), step.size1_out(1))
+    return CompiledStep(path, step.size1_in(0), step.size1_in(1), step.size1_out(1),
+                        step.size1_out(3))

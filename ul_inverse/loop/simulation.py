@@ -63,11 +63,12 @@ def initial_state(problem: Problem, start_outputs: np.ndarray, *,
 
 
 def step_function(problem: Problem) -> ca.Function:
-    """One step of the closed loop: (x, w, P, h) -> (x_next, u, u_cmd) with x = [q, v],
+    """One step of the closed loop: (x, w, P, h) -> (x_next, u, u_cmd, y_next) with x = [q, v],
     w = [u_ff, q_d, v_d] at the start of the step, P = [p, Kp, Kd, Ky, Kyd, u_min, u_max]
     (matrices flattened column-major). u_cmd is the feedback law of ``Gains``, u = min(max(
     u_cmd, u_min), u_max) what the drives give (saturation; +-inf: none), held over the
-    step; x_next the classical RK4 step of q' = A v, v' = M^-1 Q (``Symbolic.f_forward``)."""
+    step; x_next the classical RK4 step of q' = A v, v' = M^-1 Q (``Symbolic.f_forward``),
+    y_next = Phi(q_next) the outputs there (what the plant publishes)."""
     sym = problem.sym
     n, m = problem.model.n, problem.model.m
     npar = sym.pvec.numel()
@@ -105,7 +106,8 @@ def step_function(problem: Problem) -> ca.Function:
     k3 = f(x + h / 2 * k2)
     k4 = f(x + h * k3)
     x_next = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return ca.Function('closed_loop_step', [x, w, P, h], [x_next, u, u_cmd])
+    return ca.Function('closed_loop_step', [x, w, P, h],
+                       [x_next, u, u_cmd, Phi(x_next[:n], p)])
 
 
 def input_bounds(model, limits: Limits | None) -> tuple[np.ndarray, np.ndarray]:
@@ -137,6 +139,7 @@ class PlantSim:
         self.compiled = self._compiled is not None
         self.bounds = input_bounds(problem.model, limits)
         self.saturated = np.zeros(self.m, dtype=np.int64)
+        self._y: np.ndarray | None = None       # Phi(q) of the current state, once known
         self.set_gains(gains or Gains.zeros(self.n, self.m))
         self.steps = 0
 
@@ -156,7 +159,10 @@ class PlantSim:
         return self.x[self.n:]
 
     def outputs(self) -> np.ndarray:
-        return self.problem.Phi(self.q)
+        """Phi(q) now (from the last step: no CasADi call, ~0.4 ms from Python)."""
+        if self._y is None:
+            self._y = self.problem.Phi(self.q)
+        return self._y
 
     def _run(self, steps: int) -> ca.Function:
         if steps not in self._runs:
@@ -164,8 +170,8 @@ class PlantSim:
             x = ca.MX.sym('x', 2 * self.n)
             W = ca.MX.sym('W', self.m + 2 * self.n, steps)
             P = ca.MX.sym('P', len(self._P))
-            X, U, C = acc(x, W, ca.repmat(P, 1, steps), ca.repmat(ca.MX(self.h), 1, steps))
-            self._runs[steps] = ca.Function('run', [x, W, P], [X, U, C])
+            X, U, C, Y = acc(x, W, ca.repmat(P, 1, steps), ca.repmat(ca.MX(self.h), 1, steps))
+            self._runs[steps] = ca.Function('run', [x, W, P], [X, U, C, Y[:, -1]])
         return self._runs[steps]
 
     def advance(self, u_ff: np.ndarray, q_d: np.ndarray, v_d: np.ndarray
@@ -175,17 +181,19 @@ class PlantSim:
         W = np.hstack([np.atleast_2d(u_ff), np.atleast_2d(q_d), np.atleast_2d(v_d)])
         steps = W.shape[0]
         if self._compiled is not None:
-            X, U, C = self._compiled.run(self.x, W, self._P, self.h)
+            X, U, C, y = self._compiled.run(self.x, W, self._P, self.h)
         else:
-            X, U, C = self._run(steps)(self.x, W.T, self._P)
+            X, U, C, y = self._run(steps)(self.x, W.T, self._P)
             X = np.asarray(X).reshape(2 * self.n, steps, order='F').T
             U = np.asarray(U).reshape(self.m, steps, order='F').T
             C = np.asarray(C).reshape(self.m, steps, order='F').T
+            y = np.asarray(y).ravel()
         self.saturated += np.count_nonzero(C != U, axis=0)
         if len(X) < steps or not np.all(np.isfinite(X)):
             raise FloatingPointError(f'the simulation diverged (non-finite state) after '
                                      f'{self.steps} steps')
         self.x = X[-1].copy()
+        self._y = y
         self.steps += steps
         return X, U
 
