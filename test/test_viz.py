@@ -2,6 +2,8 @@
 put them, and every marker array is complete, with stable ids and no stale markers."""
 from __future__ import annotations
 
+import copy
+
 import functools
 import math
 
@@ -243,7 +245,9 @@ class FakePublisher:
         self.msg_type, self.topic, self.sent = msg_type, topic, []
 
     def publish(self, msg):
-        self.sent.append(msg)
+        # a copy, as rclpy's publish serializes the message there: the publisher may reuse
+        # its message objects for the next array
+        self.sent.append(copy.deepcopy(msg))
 
 
 class FakeNode:

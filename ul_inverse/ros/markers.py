@@ -60,9 +60,10 @@ def _ns(stamp: Time) -> int:
 
 
 def part_marker(part: Part, marker_id: int, namespace: str, stamp: Time,
-                frame_id: str = FRAME) -> Marker:
-    """The ADD marker of one part."""
-    m = Marker()
+                frame_id: str = FRAME, into: Marker | None = None) -> Marker:
+    """The ADD marker of one part (``into``: that marker rewritten, not a new one: building a
+    Marker costs ~0.5 ms in Python, a fifth of the plant's time at 25 arrays a second)."""
+    m = into if into is not None else Marker()
     m.header.frame_id = frame_id
     m.header.stamp = stamp
     m.ns = namespace
@@ -96,10 +97,14 @@ def delete_all(namespace: str, stamp: Time, frame_id: str = FRAME) -> Marker:
 
 
 def marker_array(parts: Sequence[Part], namespace: str, stamp: Time, *,
-                 clear: bool = False, frame_id: str = FRAME) -> MarkerArray:
-    """One ADD marker per part, id = its index; ``clear``: a DELETEALL before them."""
+                 clear: bool = False, frame_id: str = FRAME,
+                 reuse: Sequence[Marker] = ()) -> MarkerArray:
+    """One ADD marker per part, id = its index; ``clear``: a DELETEALL before them;
+    ``reuse``: markers of an earlier array to rewrite (one per part, in order)."""
     markers = [delete_all(namespace, stamp, frame_id)] if clear else []
-    markers += [part_marker(p, i, namespace, stamp, frame_id) for i, p in enumerate(parts)]
+    old = list(reuse) if len(reuse) == len(parts) else [None] * len(parts)
+    markers += [part_marker(p, i, namespace, stamp, frame_id, into=o)
+                for i, (p, o) in enumerate(zip(parts, old))]
     return MarkerArray(markers=markers)
 
 
@@ -120,6 +125,7 @@ class MarkerPublisher:
         self.desired_path: np.ndarray | None = None
         self.sent = 0
         self._last_ns: int | None = None
+        self._parts: list[Marker] = []      # the last array's part markers, rewritten next
 
     def set_desired_path(self, outputs: Any) -> None:
         """The desired path from now on: outputs (N, m) in the model's output order."""
@@ -144,8 +150,10 @@ class MarkerPublisher:
         if desired_path is not None:
             self.set_desired_path(desired_path)
         parts = self.machine.parts(q, self.desired_path)
-        return marker_array(parts, self.namespace, stamp_msg(stamp), clear=self.sent == 0,
-                            frame_id=self.frame_id)
+        array = marker_array(parts, self.namespace, stamp_msg(stamp), clear=self.sent == 0,
+                             frame_id=self.frame_id, reuse=self._parts)
+        self._parts = [m for m in array.markers if m.action == Marker.ADD]
+        return array
 
     def publish(self, q: Any, stamp: Any, desired_path: Any = None) -> bool:
         """Send the array for ``q`` unless one went less than ``period`` before ``stamp``
