@@ -3,7 +3,6 @@ put them, and every marker array is complete, with stable ids and no stale marke
 from __future__ import annotations
 
 import copy
-
 import functools
 import math
 
