@@ -66,7 +66,7 @@ def read_plain_csv_trajectory(path: str, output_names: Sequence[str]):
     if path.lower().endswith(('.yaml', '.yml')):
         return None
     try:
-        text = files._read_text(path)
+        text = files.read_text(path)
     except files.InputError:
         return None
     if '\r' in text:     # CRLF line ends (csv.writer's), not a lone CR

@@ -37,7 +37,7 @@ class TrajectoryData:
         return Sampled(self.t, self.y, self.yd, self.ydd)
 
 
-def _read_text(path: str) -> str:
+def read_text(path: str) -> str:
     try:
         size = os.path.getsize(path)
         if size > MAX_FILE_BYTES:
@@ -58,7 +58,7 @@ def _read_text(path: str) -> str:
 
 def read_trajectory(path: str, output_names: Sequence[str]) -> TrajectoryData:
     """A trajectory file for a model with these outputs (CSV, or YAML by extension)."""
-    text = _read_text(path)
+    text = read_text(path)
     if path.lower().endswith(('.yaml', '.yml')):
         table, rows = _yaml_table(path, text)
     else:
@@ -109,14 +109,19 @@ def _number(path: str, row: int, column: str, cell: Any) -> float:
     return value
 
 
-def _yaml_table(path: str, text: str) -> tuple[dict[str, list[float]], list[int]]:
-    """YAML: a mapping column -> list of numbers, or a list of rows (mappings)."""
+def load_yaml(path: str, text: str) -> Any:
+    """The YAML document of a user's file; InputError with the line where it is not YAML."""
     try:
-        doc = yaml.safe_load(text)
+        return yaml.safe_load(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, 'problem_mark', None)
         where = f'line {mark.line + 1}: ' if mark else ''
         raise InputError(f'{path}: {where}not valid YAML') from None
+
+
+def _yaml_table(path: str, text: str) -> tuple[dict[str, list[float]], list[int]]:
+    """YAML: a mapping column -> list of numbers, or a list of rows (mappings)."""
+    doc = load_yaml(path, text)
     if isinstance(doc, Mapping) and 'points' in doc:
         doc = doc['points']
     if isinstance(doc, list):
@@ -189,13 +194,8 @@ def _table_to_trajectory(path: str, table: dict[str, list[float]], rows: list[in
 
 def read_params(path: str) -> dict[str, Any]:
     """A flat YAML mapping name: value, or a ROS parameter file node: {ros__parameters}."""
-    text = _read_text(path)
-    try:
-        doc = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, 'problem_mark', None)
-        where = f'line {mark.line + 1}: ' if mark else ''
-        raise InputError(f'{path}: {where}not valid YAML') from None
+    text = read_text(path)
+    doc = load_yaml(path, text)
     if doc is None:
         return {}
     if not isinstance(doc, Mapping):

@@ -31,9 +31,8 @@ from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
-import yaml
 
-from .files import InputError
+from .files import InputError, load_yaml, read_text
 from .model import Model
 
 LIMITS_DIR = 'limits'    # config/limits/<system>.yaml: the shipped defaults
@@ -129,15 +128,7 @@ def default_limits(model: Model) -> Limits:
 def load_limits(path: str, model: Model) -> Limits:
     """A limits file (or a parameter/model file holding the same keys, plain or under
     ``node: {ros__parameters: ...}``) for ``model``; InputError naming the file."""
-    try:
-        with open(path, encoding='utf-8') as f:
-            doc = yaml.safe_load(f)
-    except OSError as exc:
-        raise InputError(f'{path}: cannot read ({exc.strerror or exc})') from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, 'problem_mark', None)
-        where = f'line {mark.line + 1}: ' if mark else ''
-        raise InputError(f'{path}: {where}not valid YAML') from None
+    doc = load_yaml(path, read_text(path))
     return limits_from_mapping(_unwrap_ros(doc, path), model, path)
 
 
