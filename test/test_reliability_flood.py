@@ -48,8 +48,12 @@ def run(tmp_path_factory):
     t: dict[str, float] = {}
     with Loop(tmp / 'logs') as loop:
         loop.start('recorder', ['record', '-o', str(tmp / 'run.mcap')])
-        loop.start('feedforward', ['feedforward', *ros_args({'system': SYSTEM})])
-        loop.start('plant', ['plant', *ros_args({'system': SYSTEM, 'm': 110.0})])
+        # about the flood, not the limits: the first goal needs 3700 N/s of F1 (measured),
+        # beyond config/limits/overhead_crane.yaml, so neither node applies limits here
+        loop.start('feedforward', ['feedforward', *ros_args({'system': SYSTEM,
+                                                             'limits_file': 'none'})])
+        loop.start('plant', ['plant', *ros_args({'system': SYSTEM, 'm': 110.0,
+                                                 'limits_file': 'none'})])
         for name, text in (('feedforward', 'holding'), ('plant', 'start at outputs'),
                            ('recorder', 'recording /control ')):
             assert loop.wait_for_log(name, text, START), loop.tail(name)
@@ -67,6 +71,7 @@ def run(tmp_path_factory):
             t['kill'] = time.time()
             time.sleep(1.0)
             loop.start('plant2', ['plant', *ros_args({'system': SYSTEM, 'm': 110.0,
+                                                      'limits_file': 'none',
                                                       'start_outputs': list(FIRST)})])
             t['restart'] = time.time()
             assert flood.wait(FLOOD_S + 30) == 0, (tmp / 'flood.log').read_text()
