@@ -18,6 +18,7 @@ from ul_inverse.core.modelfile import load_model_file
 from ul_inverse.core.models import get_model
 from ul_inverse.core.solver import Options, Problem, solve
 from ul_inverse.core.trajectory import RestToRest
+from ul_inverse.loop.mujoco_plant import mujoco_of
 
 MODELS = os.path.join(ROOT, 'config', 'models')
 CRANE = os.path.join(MODELS, 'overhead_crane_urdf.yaml')
@@ -155,71 +156,6 @@ def test_the_rope_tension_margin_is_the_force_along_the_rope():
 
 
 # --- MuJoCo from the same URDF ----------------------------------------------------------------------
-
-EPS_MASS = 1e-12      # MuJoCo refuses massless moving bodies and singular inertias: bound them
-EPS_INERTIA = 1e-12
-
-
-def mujoco_of(model, values=None):
-    """MuJoCo's model of the machine of a URDF model file: ``urdf.mechanics`` mapped onto
-    MjSpec.from_file(URDF) (the recipe the plant's MuJoCo engine can use). Returns the
-    compiled MjModel, the dof and qpos addresses of q in model order.
-
-    reflected_inertia -> joint armature; damping -> joint damping (MuJoCo reads the URDF's
-    <dynamics damping> itself); a one-joint spring -> joint stiffness and springref; a
-    spring between joints -> a fixed tendon (coefficients +1 on `to`, -1 on the joint) with
-    stiffness and springlength = rest; an input -> a motor actuator on its joint with gear =
-    input_scale; gravity -> option.gravity; mass_<link> -> body mass (inertia scaled).
-    Massless links and zero inertias get EPS (MuJoCo's compiler refuses them). Fixed
-    joints are fused by MuJoCo (a fixed payload becomes part of its rope body: look points
-    up by the URDF link's parent).
-    MuJoCo turns a URDF <limit> into a joint range and its effort into a joint actuator
-    force range (actfrcrange: the torque saturates there); both are dropped here, as the
-    inverse model knows no limits."""
-    import mujoco
-    mech = urdf.mechanics(model, values)
-    spec = mujoco.MjSpec.from_file(mech['urdf'])
-    spec.option.gravity = mech['gravity']
-    for body in spec.bodies[1:]:
-        full = np.array(body.fullinertia, dtype=float)
-        if not np.isfinite(full[0]):
-            full = np.zeros(6)
-        if body.name in mech['masses']:
-            full = full * (mech['masses'][body.name] / body.mass)
-            body.mass = mech['masses'][body.name]
-        body.mass = max(body.mass, EPS_MASS)
-        full[:3] += EPS_INERTIA
-        body.fullinertia = full
-        body.explicitinertial = True
-    for jn, J in mech['reflected_inertia'].items():
-        spec.joint(jn).armature = J
-    for jn, c in mech['damping'].items():
-        spec.joint(jn).damping = [c, 0, 0]
-    for s in mech['springs']:
-        if s['to'] is None:
-            joint = spec.joint(s['joint'])
-            joint.stiffness = [s['stiffness'], 0, 0]
-            joint.springref = s['rest']
-        else:
-            tendon = spec.add_tendon(name=f"spring_{s['joint']}_{s['to']}")
-            tendon.wrap_joint(s['to'], 1.0)
-            tendon.wrap_joint(s['joint'], -1.0)
-            tendon.stiffness = [s['stiffness'], 0, 0]
-            tendon.springlength = [s['rest'], s['rest']]
-    for u, a in mech['inputs'].items():
-        act = spec.add_actuator(name=u, target=a['joint'], trntype=mujoco.mjtTrn.mjTRN_JOINT)
-        act.gear = [a['scale'], 0, 0, 0, 0, 0]
-        act.gainprm = [1.0] + [0.0] * 9
-        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
-    for joint in spec.joints:        # URDF <limit> becomes a range and an actuator force range
-        joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE
-        joint.actfrclimited = mujoco.mjtLimited.mjLIMITED_FALSE
-    m = spec.compile()
-    assert [m.actuator(i).name for i in range(m.nu)] == list(model.u_names)
-    dof = [int(m.joint(jn).dofadr[0]) for jn in mech['joints']]
-    qadr = [int(m.joint(jn).qposadr[0]) for jn in mech['joints']]
-    return m, dof, qadr
-
 
 def mujoco_M_Q(m, dof, qadr, q, v, u):
     import mujoco
