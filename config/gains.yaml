@@ -23,10 +23,12 @@ elastic_arm_1link:
 # Trolley forces on the girder/trolley positions plus the payload position (which damps
 # the swing for any rope length: a pair on the rope angle would have to scale with l);
 # drum torque on the rope length (stiff: a 10 % payload error then costs < 1 cm in z).
-overhead_crane:
+overhead_crane: &overhead_crane
   F1: {s1: [5050.0, 1060.0], x: [-1890.0, 535.0]}
   F2: {s2: [3030.0, 640.0], y: [-570.0, 320.0]}
   Mw: {l: [-10000.0, -480.0]}     # N m/m, N m s/m (Mw > 0 shortens the rope)
+# the same crane from its URDF (config/models/overhead_crane_urdf.yaml): the same names
+overhead_crane_urdf: *overhead_crane
 
 # The vehicles (q' = A(q) v): their coordinate errors are taken along the desired body
 # axes, A(q_d)^-1 (q_d - q), so x is the along-track and y the cross-track error whatever

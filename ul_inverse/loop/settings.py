@@ -13,6 +13,8 @@ from typing import Any, Sequence
 from ..core.solver import DEFAULT_METHOD, METHODS
 from .goalqueue import MIN_INTERVAL
 
+ENGINES = ('rk4', 'mujoco')       # the plant's simulators (loop/simulation.py, loop/mujoco_plant.py)
+
 
 @dataclass(frozen=True)
 class Setting:
@@ -87,6 +89,12 @@ PLANT = COMMON + (
     Setting('wait_for_goals', 0, 'with sim_time: start the clock once feedforward/status '
             'reports this many accepted goals (0: at once)', 0, 1000000),
     Setting('status_rate', 2.0, 'rate of plant/status [Hz, wall clock]', 0.01, 100.0),
+    Setting('engine', 'rk4', 'the simulator: rk4 (the model\'s own forward dynamics) or '
+            'mujoco (MuJoCo, RK4 at rate, from the URDF or mjcf)', choices=ENGINES),
+    Setting('urdf', '', 'engine mujoco: the URDF to simulate (default: the model file\'s '
+            'urdf:; its joints and links as that one\'s)'),
+    Setting('mjcf', '', 'engine mujoco: an MJCF file instead (joints named as the '
+            'coordinates, actuators as the inputs; its own masses)'),
 )
 
 ROS_OWN = ('use_sim_time',)     # declared by rclpy itself

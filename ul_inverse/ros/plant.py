@@ -1,7 +1,8 @@
 """plant: the simulated machine, closing the loop around the feedforward .
 
 Integrates the model's forward dynamics M v' = Q (RK4 at ``rate``) with its own parameter
-set (so a model mismatch can be set: ``-p m:=110.0``), under u = u_ff + feedback
+set (so a model mismatch can be set: ``-p m:=110.0``), or with ``engine:=mujoco`` the
+machine's URDF (or ``mjcf``) in MuJoCo (:mod:`ul_inverse.loop.mujoco_plant`), under u = u_ff + feedback
 (``config/gains.yaml``, ``gains.<input>.<name>:=[kp, kd]``). u_ff, q_d, v_d are the
 feedforward's ``control_plan``/``plan`` interpolated at the plant's time (falling back to
 the latest ``control``/``predicted_state``). Publishes ``joint_states``, ``outputs``,
@@ -36,6 +37,7 @@ from ..loop.latency import LatencyStats, MessageLatency
 from ..loop.planner import default_rest, start_motion
 from ..loop.settings import PLANT
 from ..loop.gains import default_gains, gain_targets, gains_from_mapping
+from ..loop.mujoco_plant import MujocoSim, check_engine
 from ..loop.simulation import PlanTable, PlantSim, initial_state
 from ..paths import config_dir
 from . import messages as msgs
@@ -68,7 +70,7 @@ class PlantNode(Node):
             + (f' moving at {np.round(self.start_rates, 6).tolist()}/s'
                if np.any(self.start_rates) else '')
             + (f', own parameters {own}' if own else '') + ', '
-            f'RK4 at {p["rate"]:g} Hz, tick {self.period_ns / 1e9:g} s, '
+            f'{self.engine_note} at {p["rate"]:g} Hz, tick {self.period_ns / 1e9:g} s, '
             f'{"simulated time (lockstep)" if self.sim_time else "wall clock"}; '
             f'gains {self.sim.gains.as_mapping(model)}')
 
@@ -90,7 +92,7 @@ class PlantNode(Node):
         gains = self._declare_gains(nominal, q0, u0)
         if not p['feedback']:
             gains = gains_from_mapping(model, {})
-        self.sim = PlantSim(self.problem, q0, v0, h=self.h, gains=gains)
+        self.sim = self._engine(p, q0, v0, gains)
         self.hold_u, self.hold_q, self.hold_v = u0, q0, v0
         now = 0 if self.sim_time else self.get_clock().now().nanoseconds
         self.t0_ns = now - now % self.period_ns
@@ -117,6 +119,17 @@ class PlantNode(Node):
         self.done = self.failed = False
         self.wait_for_goals = p['wait_for_goals'] if self.sim_time else 0
         self.started = self.wait_for_goals == 0
+
+    def _engine(self, p: dict, q0, v0, gains):
+        """The simulator of ``engine``: PlantSim (the model's RK4) or MujocoSim."""
+        check_engine(p['engine'], p['urdf'], p['mjcf'])
+        if p['engine'] == 'rk4':
+            self.engine_note = 'RK4'
+            return PlantSim(self.problem, q0, v0, h=self.h, gains=gains)
+        sim = MujocoSim(self.problem, q0, v0, h=self.h, gains=gains,
+                        urdf_path=p['urdf'], mjcf_path=p['mjcf'])
+        self.engine_note = f'MuJoCo RK4 ({sim.source})'
+        return sim
 
     def _make_io(self, p: dict) -> None:
         self.markers = self._markers(p['visualization'])
