@@ -5,7 +5,9 @@ initial offset) and the recorder as separate processes in a private ROS domain o
 localhost, under simulated time (the plant's lockstep clock), sends one goal, waits for
 the plant to finish, stops everything, and leaves bags/<SYSTEM>-<time>.mcap with a PNG
 beside it (outputs desired vs actual, inputs feedforward vs applied, the states). Prints a
-summary: tracking error, solve time per window, CPU per process.
+summary: tracking error, solve time per window, CPU per process. ``--engine mujoco``: the
+plant runs the machine's URDF in MuJoCo (default system then the overhead crane from its
+URDF, ``config/models/overhead_crane_urdf.yaml``, in the built-in crane's scenario).
 
 Also the toolbox of the loop tests: ``run_loop`` (a run as data) and ``read_run`` (a bag
 as arrays).
@@ -24,6 +26,7 @@ import numpy as np
 
 DEFAULT_SYSTEM = 'overhead_crane'
 FALLBACK_SYSTEM = 'two_mass'
+URDF_CRANE = 'overhead_crane_urdf.yaml'     # in config/models/: the demo's --engine mujoco
 SETTLE_AFTER = 2.0          # s simulated after the goal's end
 GOAL_AT = 0.5               # s, the demo goal's start (header.stamp, simulated time)
 TRACK_FROM = 2.0            # s, tracking error counted from here (the offset decays first)
@@ -52,6 +55,14 @@ class Scenario:
 
 def scenario(system: str, links: int | None = None) -> Scenario:
     """The demo scenario of a system (a +10 % mismatch in one parameter, a 0.1 offset)."""
+    if Path(system).name == URDF_CRANE:
+        # the built-in crane's scenario, from the same rest (the built-in's, rope 1 m)
+        rest = {'start_outputs': [0.0, 0.0, -1.0]}
+        return Scenario(system, to=(2.0, 1.0, -3.0), duration=6.0,
+                        plant_params={'mass_payload': 110.0, **rest},
+                        initial_offset=(0.1, 0.0, 0.0), ff_params=rest,
+                        note='the crane from its URDF, payload mass +10 %, payload 0.1 m off '
+                             'in x at start')
     if system == 'overhead_crane':
         return Scenario(system, to=(2.0, 1.0, -3.0), duration=6.0,
                         plant_params={'m': 110.0}, initial_offset=(0.1, 0.0, 0.0),
@@ -365,15 +376,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     from .cli import CliError
     from ..core.model import ModelError
     from ..core.models import get_model
-    from ..paths import bags_dir
+    from ..loop.settings import ENGINES
+    from ..paths import bags_dir, config_dir
     parser = argparse.ArgumentParser(prog='ul-inverse demo', description=__doc__.split('\n')[0])
     parser.add_argument('system', nargs='?', default=None,
                         help=f'the machine (default {DEFAULT_SYSTEM}, or {FALLBACK_SYSTEM} '
                              'when that is not built)')
     parser.add_argument('--links', type=int, choices=(1, 2), default=None)
     parser.add_argument('--out', help='folder for the bag and the plot (default bags/)')
+    parser.add_argument('--engine', choices=ENGINES, default='rk4',
+                        help='the plant\'s simulator: rk4 (the model\'s own) or mujoco (the '
+                             f'machine\'s URDF in MuJoCo; default system then {URDF_CRANE})')
     args = parser.parse_args(argv)
     system = args.system
+    if system is None and args.engine == 'mujoco':
+        system = str(config_dir() / 'models' / URDF_CRANE)
     if system is None:
         try:
             get_model(DEFAULT_SYSTEM)
@@ -388,13 +405,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     model = get_model(system, {'links': sc.links} if sc.links else {})
     problem = Problem(model)
     out = Path(args.out) if args.out else bags_dir()
-    name = f'{system}_1link' if sc.links == 1 else system
+    name = f'{system}_1link' if sc.links == 1 else Path(system).stem
+    if args.engine != 'rk4':
+        name += f'-{args.engine}'
     stamp = time.strftime('%Y%m%d-%H%M%S')
     bag = out / f'{name}-{stamp}.mcap'
-    print(f'demo: {system}: {sc.note}; recording {bag}', flush=True)
+    print(f'demo: {system}: {sc.note}; plant engine {args.engine}; recording {bag}',
+          flush=True)
     from ..loop.processes import LoopError
     try:
-        res = run_loop(sc, bag)
+        res = run_loop(sc, bag, plant_params={'engine': args.engine})
     except LoopError as exc:
         first, _, rest = str(exc).partition('\n')
         print(rest, file=sys.stderr)
