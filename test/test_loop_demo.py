@@ -28,3 +28,16 @@ def test_the_demo_runs_the_crane_loop_and_leaves_a_bag_and_a_plot(tmp_path):
     from ul_inverse.bag.reader import BagReader
     with BagReader(bags[0]) as reader:
         assert {'/control', '/outputs', '/desired_outputs', '/clock'} <= set(reader.topics)
+
+
+def test_the_demo_runs_the_urdf_crane_on_the_mujoco_plant_within_1_cm(tmp_path):
+    import re
+    env = dict(os.environ, UL_INVERSE_BAGS=str(tmp_path / 'bags'))
+    proc = subprocess.run([sys.executable, '-m', 'ul_inverse.app.cli', 'demo', '--engine',
+                           'mujoco'], env=env, capture_output=True, text=True, timeout=120)
+    print(proc.stdout, proc.stderr[-2000:])
+    assert proc.returncode == 0
+    assert 'overhead_crane_urdf.yaml' in proc.stdout and 'plant engine mujoco' in proc.stdout
+    assert len(list((tmp_path / 'bags').glob('overhead_crane_urdf-mujoco-*.mcap'))) == 1
+    rms = float(re.search(r'after 2 s: RMS ([0-9.e+-]+),', proc.stdout).group(1))
+    assert rms <= 0.01
