@@ -198,6 +198,30 @@ def feedback(gains: Gains, u_ff, dq, dv, dy, dyd) -> np.ndarray:
     return u_ff + gains.Kp @ dq + gains.Kd @ dv + gains.Ky @ dy + gains.Kyd @ dyd
 
 
+class OutputRates:
+    """(y, y') = (Phi(q), C(q) v) of the plant's model at its parameters, evaluated through
+    a CasADi function buffer (a call from numpy arrays costs ~2 us, not the ~300 us of
+    converting them to DM)."""
+
+    def __init__(self, problem: Problem):
+        sym = problem.sym
+        f = ca.Function('y_yd', [sym.s.q, sym.s.v, sym.pvec],
+                        [sym.Phi, ca.mtimes(sym.C, sym.s.v)])
+        n, m = problem.model.n, problem.model.m
+        self._q, self._v, self._p = np.zeros(n), np.zeros(n), np.array(problem.p, float)
+        self._y, self._yd = np.zeros(m), np.zeros(m)
+        self._buf, self._eval = f.buffer()
+        for i, a in enumerate((self._q, self._v, self._p)):
+            self._buf.set_arg(i, memoryview(a))
+        for i, a in enumerate((self._y, self._yd)):
+            self._buf.set_res(i, memoryview(a))
+
+    def __call__(self, q, v) -> tuple[np.ndarray, np.ndarray]:
+        self._q[:], self._v[:] = q, v
+        self._eval()
+        return self._y.copy(), self._yd.copy()
+
+
 class MujocoSim:
     """The simulated machine in MuJoCo (see the module docstring): ``PlantSim``'s
     interface; the model (``problem``, the plant's parameters) gives the output map, the
@@ -219,9 +243,7 @@ class MujocoSim:
         self.data.qpos[self.qadr] = np.asarray(q0, float)
         self.data.qvel[self.dof] = np.asarray(v0, float)
         mujoco.mj_forward(self.mj, self.data)
-        sym = problem.sym
-        self._yv = ca.Function('y_yd', [sym.s.q, sym.s.v, sym.pvec],
-                               [sym.Phi, ca.mtimes(sym.C, sym.s.v)])
+        self._yv = OutputRates(problem)
         self._bad = [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQACC,
                                       mujoco.mjtWarning.mjWARN_BADQVEL,
                                       mujoco.mjtWarning.mjWARN_BADQPOS)]
@@ -247,10 +269,6 @@ class MujocoSim:
     def outputs(self) -> np.ndarray:
         return self.problem.Phi(self.q)
 
-    def _y_yd(self, q, v) -> tuple[np.ndarray, np.ndarray]:
-        y, yd = self._yv(q, v, self.problem.p)
-        return np.asarray(y).ravel(), np.asarray(yd).ravel()
-
     def advance(self, u_ff: np.ndarray, q_d: np.ndarray, v_d: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray]:
         """len(u_ff) steps; row j of the arguments is the reference at the start of step j.
@@ -265,8 +283,8 @@ class MujocoSim:
             q, v = d.qpos[self.qadr], d.qvel[self.dof]
             dy = dyd = zero
             if self._outputs_fed_back:
-                y_d, yd_d = self._y_yd(Qd[j], Vd[j])
-                y, yd = self._y_yd(q, v)
+                y_d, yd_d = self._yv(Qd[j], Vd[j])
+                y, yd = self._yv(q, v)
                 dy, dyd = y_d - y, yd_d - yd
             U[j] = feedback(self.gains, U_ff[j], Qd[j] - q, Vd[j] - v, dy, dyd)
             d.ctrl[self.act] = U[j]
