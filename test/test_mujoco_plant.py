@@ -169,3 +169,14 @@ def test_the_plant_refuses_a_bad_engine_setting_in_one_line(system, params, expe
     assert proc.returncode == 2 and len(lines) == 1 and 'Traceback' not in proc.stderr, \
         proc.stderr
     assert lines[0].startswith(expected), lines[0]
+
+
+def test_a_diverging_mujoco_run_raises_instead_of_returning_a_reset_state():
+    """MuJoCo resets a run whose accelerations blow up and zeroes a huge input (each with a
+    warning, the run going on): the plant must stop (FloatingPointError, as PlantSim), not
+    publish that state."""
+    problem, result = move('overhead_crane')
+    for u in (1e300, 1e9):       # beyond MuJoCo's 1e10 (zeroed); an acceleration blowing up
+        sim = MujocoSim(problem, result.q[0], result.v[0], h=H)
+        with pytest.raises(FloatingPointError, match='diverged'):
+            sim.advance(np.full((200, problem.model.m), u), result.q[:200], result.v[:200])

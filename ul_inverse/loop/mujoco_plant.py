@@ -11,7 +11,9 @@ the inverse model, from the same URDF (or an MJCF file).
   law as ``PlantSim``'s (``Gains``), here in numpy at the start of each step, from
   MuJoCo's qpos/qvel taken in the model's q, v order:
   u = u_ff + Kp (q_d - q) + Kd (v_d - v) + Ky (Phi(q_d) - Phi(q)) + Kyd (C(q_d) v_d - C(q) v);
-  the outputs y = Phi(q) are the model's output map at MuJoCo's state (a sensor).
+  the outputs y = Phi(q) are the model's output map at MuJoCo's state (a sensor). A run
+  that MuJoCo flags (a state it resets, an input beyond 1e10 it zeroes) raises
+  FloatingPointError, as PlantSim's non-finite state does.
 """
 from __future__ import annotations
 
@@ -193,11 +195,6 @@ def check_engine(engine: str, urdf_path: str, mjcf_path: str) -> None:
         raise EngineError('urdf and mjcf: give one of them, not both')
 
 
-def feedback(gains: Gains, u_ff, dq, dv, dy, dyd) -> np.ndarray:
-    """u = u_ff + Kp dq + Kd dv + Ky dy + Kyd dyd (the errors: desired - actual)."""
-    return u_ff + gains.Kp @ dq + gains.Kd @ dv + gains.Ky @ dy + gains.Kyd @ dyd
-
-
 class OutputRates:
     """(y, y') = (Phi(q), C(q) v) of the plant's model at its parameters, evaluated through
     a CasADi function buffer (a call from numpy arrays costs ~2 us, not the ~300 us of
@@ -238,15 +235,19 @@ class MujocoSim:
             problem, urdf_path=urdf_path, mjcf_path=mjcf_path)
         self.mj.opt.timestep = self.h
         self.mj.opt.integrator = int(mujoco.mjtIntegrator.mjINT_RK4)
-        self.act = [int(self.mj.actuator(u).id) for u in problem.model.u_names]
+        # index arrays (a list would be converted at every use)
+        self.dof, self.qadr = np.asarray(self.dof, np.intp), np.asarray(self.qadr, np.intp)
+        self.act = np.array([self.mj.actuator(u).id for u in problem.model.u_names], np.intp)
         self.data = mujoco.MjData(self.mj)
         self.data.qpos[self.qadr] = np.asarray(q0, float)
         self.data.qvel[self.dof] = np.asarray(v0, float)
         mujoco.mj_forward(self.mj, self.data)
         self._yv = OutputRates(problem)
+        # MuJoCo resets a state that blows up and zeroes an input beyond 1e10: both warn
         self._bad = [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQACC,
                                       mujoco.mjtWarning.mjWARN_BADQVEL,
-                                      mujoco.mjtWarning.mjWARN_BADQPOS)]
+                                      mujoco.mjtWarning.mjWARN_BADQPOS,
+                                      mujoco.mjtWarning.mjWARN_BADCTRL)]
         self.set_gains(gains or Gains.zeros(self.n, self.m))
         self.steps = 0
 
@@ -277,21 +278,21 @@ class MujocoSim:
         U_ff, Qd, Vd = (np.atleast_2d(np.asarray(a, float)) for a in (u_ff, q_d, v_d))
         steps = len(U_ff)
         X, U = np.empty((steps, 2 * self.n)), np.empty((steps, self.m))
-        d, zero = self.data, np.zeros(self.m)
+        d, g = self.data, self.gains
         warned = sum(d.warning[w].number for w in self._bad)
         for j in range(steps):
             q, v = d.qpos[self.qadr], d.qvel[self.dof]
-            dy = dyd = zero
+            U[j] = U_ff[j] + g.Kp @ (Qd[j] - q) + g.Kd @ (Vd[j] - v)
             if self._outputs_fed_back:
                 y_d, yd_d = self._yv(Qd[j], Vd[j])
                 y, yd = self._yv(q, v)
-                dy, dyd = y_d - y, yd_d - yd
-            U[j] = feedback(self.gains, U_ff[j], Qd[j] - q, Vd[j] - v, dy, dyd)
+                U[j] += g.Ky @ (y_d - y) + g.Kyd @ (yd_d - yd)
             d.ctrl[self.act] = U[j]
             mujoco.mj_step(self.mj, d)
             X[j, :self.n], X[j, self.n:] = d.qpos[self.qadr], d.qvel[self.dof]
         if not np.all(np.isfinite(X)) or sum(d.warning[w].number for w in self._bad) > warned:
-            raise FloatingPointError(f'the simulation diverged (MuJoCo: non-finite state) '
+            raise FloatingPointError(f'the simulation diverged (MuJoCo: a non-finite or huge '
+                                     f'state or input) '
                                      f'after {self.steps} steps')
         self.steps += steps
         return X, U
