@@ -180,3 +180,26 @@ def test_a_diverging_mujoco_run_raises_instead_of_returning_a_reset_state():
         sim = MujocoSim(problem, result.q[0], result.v[0], h=H)
         with pytest.raises(FloatingPointError, match='diverged'):
             sim.advance(np.full((200, problem.model.m), u), result.q[:200], result.v[:200])
+
+
+def test_geometry_in_the_urdf_changes_nothing_in_mujoco(tmp_path):
+    """Meshes that do not exist, a collision box on the trolley and another on the payload
+    overlapping it: MuJoCo builds the plant (no geometry, no contacts) with the plain URDF's
+    dynamics."""
+    text = open(os.path.join(MODELS, 'overhead_crane.urdf')).read()
+    box = '<collision><geometry><box size="4 4 4"/></geometry></collision>'
+    text = text.replace('<link name="trolley">', '<link name="trolley"><visual><geometry><mesh '
+                        'filename="package://nowhere/trolley.stl"/></geometry></visual><collision>'
+                        '<geometry><mesh filename="file:///nonexistent.dae"/></geometry>'
+                        f'</collision>{box}').replace('<link name="payload">',
+                                                      f'<link name="payload">{box}')
+    (tmp_path / 'overhead_crane.urdf').write_text(text)
+    problem, result = move('overhead_crane')
+    N = len(result.t) - 1
+    refs = (result.u[:N], result.q[:N], result.v[:N])
+    Xa, _ = MujocoSim(problem, result.q[0], result.v[0], h=H).advance(*refs)
+    sim = MujocoSim(problem, result.q[0], result.v[0], h=H,
+                    urdf_path=str(tmp_path / 'overhead_crane.urdf'))
+    Xb, _ = sim.advance(*refs)
+    assert sim.mj.ngeom == 0 and sim.source == f'urdf {tmp_path / "overhead_crane.urdf"}'
+    assert rel(Xb, Xa) <= 1e-15, rel(Xb, Xa)

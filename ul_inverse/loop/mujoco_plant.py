@@ -69,15 +69,16 @@ def mujoco_of(model, values=None, *, urdf_path: str = ''):
     refuses them). Fixed joints are fused by MuJoCo at compile (a fixed payload becomes part
     of its rope body). MuJoCo turns a URDF <limit> into a joint range and its effort into a
     joint actuator force range (the torque saturates there); both are dropped, as the
-    inverse model knows no limits; geoms are dropped and contacts off (the model has none)."""
+    inverse model knows no limits; geoms and meshes are dropped (mesh files are not opened)
+    and contacts off (the model has none)."""
     import mujoco
     mech = urdf.mechanics(model, values)
     path = urdf_path or mech['urdf']
     spec = _load('urdf', path, mujoco.MjSpec.from_file)
     spec.option.gravity = mech['gravity']
     spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
-    for geom in list(spec.geoms):
-        spec.delete(geom)
+    for element in list(spec.geoms) + list(spec.meshes):    # meshes: files never opened
+        spec.delete(element)
     for body in spec.bodies[1:]:
         full = np.array(body.fullinertia, dtype=float)
         if not np.isfinite(full[0]):
