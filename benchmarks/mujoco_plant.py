@@ -8,7 +8,9 @@
   (``MujocoSim``) and the model's own RK4 plant (``PlantSim``) on the same machine in the same
   run, interleaved: open loop (the solved feedforward) and under the configured gains
   (closed on the solved plan). The simulation alone, no DDS: the node's ceiling. Best of the
-  repeats; ``*_cpu_s``: the thread's CPU time, less disturbed by other load.
+  repeats; ``*_cpu_s``: the thread's CPU time, less disturbed by other load;
+  ``mj_step_us``: MuJoCo's step alone (the rest of ``mujoco_us_per_step`` is the Python loop
+  around it: the feedback law, the indexing).
 * ``urdf_build``: building the model of a URDF model file the first time in a process (the
   file's contents made new by a comment, so the in-process cache misses; best of the
   repeats) and when cached (the same contents again).
@@ -97,8 +99,23 @@ def bench_plant(name: str, repeats: int) -> list[dict]:
             entry[f'{e}_sim_s_per_cpu_s'] = sim_s / best[e][1]
             entry[f'{e}_us_per_step'] = best[e][0] / sim_s * H * 1e6
         entry['mujoco_vs_rk4_wall'] = best['rk4'][0] / best['mujoco'][0]
+        entry['mj_step_us'] = mj_step_us(problem, result, repeats)
         out.append(entry)
     return out
+
+
+def mj_step_us(problem, result, repeats: int) -> float:
+    """MuJoCo's own RK4 step (mj_step alone, the feedforward's first input held), best of."""
+    import mujoco
+    sim = MujocoSim(problem, result.q[0], result.v[0], h=H)
+    sim.data.ctrl[sim.act] = result.u[0]
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(1000):
+            mujoco.mj_step(sim.mj, sim.data)
+        best = min(best, (time.perf_counter() - t0) / 1000)
+    return best * 1e6
 
 
 def bench_build(name: str, repeats: int) -> dict:
