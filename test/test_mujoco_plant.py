@@ -203,3 +203,15 @@ def test_geometry_in_the_urdf_changes_nothing_in_mujoco(tmp_path):
     Xb, _ = sim.advance(*refs)
     assert sim.mj.ngeom == 0 and sim.source == f'urdf {tmp_path / "overhead_crane.urdf"}'
     assert rel(Xb, Xa) <= 1e-15, rel(Xb, Xa)
+
+
+def test_the_demo_refuses_a_built_in_system_on_mujoco_in_one_line_before_starting(tmp_path):
+    env = dict(os.environ, UL_INVERSE_BAGS=str(tmp_path / 'bags'))
+    proc = subprocess.run([os.path.join(VENV_BIN, 'ul-inverse'), 'demo', 'overhead_crane',
+                           '--engine', 'mujoco'], env=env, capture_output=True, text=True,
+                          timeout=120)
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 2 and len(lines) == 1 and 'Traceback' not in proc.stderr, \
+        proc.stderr
+    assert 'demo: engine mujoco: overhead_crane is a built-in system with no URDF' in lines[0]
+    assert not (tmp_path / 'bags').exists()

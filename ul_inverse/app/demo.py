@@ -404,6 +404,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     from ..core.solver import Problem
     model = get_model(system, {'links': sc.links} if sc.links else {})
     problem = Problem(model)
+    if args.engine == 'mujoco':     # a machine MuJoCo cannot load: one line, no processes
+        from ..loop.mujoco_plant import EngineError, engine_model
+        try:
+            engine_model(problem)
+        except EngineError as exc:
+            raise CliError(f'demo: {exc}') from None
     out = Path(args.out) if args.out else bags_dir()
     name = f'{system}_1link' if sc.links == 1 else Path(system).stem
     if args.engine != 'rk4':

@@ -13,7 +13,7 @@ from typing import Any, Sequence
 from ..core.solver import DEFAULT_METHOD, METHODS
 from .goalqueue import MIN_INTERVAL
 
-ENGINES = ('rk4', 'mujoco')       # the plant's simulators (loop/simulation.py, loop/mujoco_plant.py)
+ENGINES = ('rk4', 'mujoco')   # the plant's simulators: loop/simulation.py, loop/mujoco_plant.py
 
 
 @dataclass(frozen=True)

@@ -2,12 +2,12 @@
 
 Integrates the model's forward dynamics M v' = Q (RK4 at ``rate``) with its own parameter
 set (so a model mismatch can be set: ``-p m:=110.0``), or with ``engine:=mujoco`` the
-machine's URDF (or ``mjcf``) in MuJoCo (:mod:`ul_inverse.loop.mujoco_plant`), under u = u_ff + feedback
-(``config/gains.yaml``, ``gains.<input>.<name>:=[kp, kd]``). u_ff, q_d, v_d are the
-feedforward's ``control_plan``/``plan`` interpolated at the plant's time (falling back to
-the latest ``control``/``predicted_state``). Publishes ``joint_states``, ``outputs``,
-``applied_control`` every ``step_period``, ``visualization`` (the machine, drawn by
-:mod:`ul_inverse.ros.markers`), ``/clock`` with ``sim_time``, and ``plant/status``
+machine's URDF (or ``mjcf``) in MuJoCo (:mod:`ul_inverse.loop.mujoco_plant`), under
+u = u_ff + feedback (``config/gains.yaml``, ``gains.<input>.<name>:=[kp, kd]``). u_ff, q_d,
+v_d are the feedforward's ``control_plan``/``plan`` interpolated at the plant's time
+(falling back to the latest ``control``/``predicted_state``). Publishes ``joint_states``,
+``outputs``, ``applied_control`` every ``step_period``, ``visualization`` (the machine,
+drawn by :mod:`ul_inverse.ros.markers`), ``/clock`` with ``sim_time``, and ``plant/status``
 (controls received, how late they came, steps without a plan: :mod:`ul_inverse.loop.latency`).
 
 Simulated time (``sim_time:=true``): the plant owns the clock. It publishes /clock(t),
