@@ -67,6 +67,20 @@ def test_mujoco_open_loop_agrees_with_the_rk4_plant(name):
     assert np.max(np.abs(Xa[:, :problem.model.n] - result.q[0])) > 0.1
 
 
+def test_the_payload_arm_open_loop_in_mujoco_keeps_the_payload_within_1_mm_of_its_path():
+    """The solved torques alone, held over each 1 ms step, no feedback: MuJoCo carries the
+    payload along the path (measured 0.87 mm at most over the 3 s move)."""
+    problem, result = move('payload_arm')
+    N = len(result.t) - 1
+    X, _ = MujocoSim(problem, result.q[0], result.v[0], h=H).advance(
+        result.u[:N], result.q[:N], result.v[:N])
+    path = RestToRest(*CASES['payload_arm'][1:3], 0.0, CASES['payload_arm'][3])
+    payload = np.array([problem.Phi(x[:problem.model.n])[:3] for x in X])
+    off = np.linalg.norm(payload - path.derivative(result.t[1:], 0)[:, :3], axis=1)
+    assert off.max() <= 1e-3, off.max()
+    assert np.ptp(payload, axis=0).max() > 0.4        # it moved the payload (0.45 m in y)
+
+
 def test_a_plant_parameter_reaches_mujoco():
     problem, result = move('overhead_crane')
     heavy = Problem(problem.model, {'mass_payload': 110.0})
