@@ -185,15 +185,20 @@ def test_the_plant_refuses_a_bad_engine_setting_in_one_line(system, params, expe
     assert lines[0].startswith(expected), lines[0]
 
 
-def test_a_diverging_mujoco_run_raises_instead_of_returning_a_reset_state():
+def test_a_diverging_mujoco_run_raises_instead_of_returning_a_reset_state(tmp_path,
+                                                                         monkeypatch):
     """MuJoCo resets a run whose accelerations blow up and zeroes a huge input (each with a
     warning, the run going on): the plant must stop (FloatingPointError, as PlantSim), not
     publish that state."""
+    monkeypatch.chdir(tmp_path)
     problem, result = move('overhead_crane')
-    for u in (1e300, 1e9):       # beyond MuJoCo's 1e10 (zeroed); an acceleration blowing up
+    # beyond MuJoCo's 1e10 (zeroed); an acceleration blowing up
+    for u, what in ((1e300, 'CTRL'), (1e9, 'QACC')):
         sim = MujocoSim(problem, result.q[0], result.v[0], h=H)
-        with pytest.raises(FloatingPointError, match='diverged'):
+        with pytest.raises(FloatingPointError, match=rf'diverged after 0 steps \(MuJoCo: Nan, '
+                           rf'Inf or huge value in {what}'):
             sim.advance(np.full((200, problem.model.m), u), result.q[:200], result.v[:200])
+    assert not list(tmp_path.iterdir())        # no MUJOCO_LOG.TXT in the working folder
 
 
 def test_geometry_in_the_urdf_changes_nothing_in_mujoco(tmp_path):

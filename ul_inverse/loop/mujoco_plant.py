@@ -13,7 +13,8 @@ the inverse model, from the same URDF (or an MJCF file).
   u = u_ff + Kp (q_d - q) + Kd (v_d - v) + Ky (Phi(q_d) - Phi(q)) + Kyd (C(q_d) v_d - C(q) v);
   the outputs y = Phi(q) are the model's output map at MuJoCo's state (a sensor). A run
   that MuJoCo flags (a state it resets, an input beyond 1e10 it zeroes) raises
-  FloatingPointError, as PlantSim's non-finite state does.
+  FloatingPointError with MuJoCo's message, as PlantSim's non-finite state does; MuJoCo's
+  warnings are kept in the process, not appended to MUJOCO_LOG.TXT in the working folder.
 """
 from __future__ import annotations
 
@@ -36,6 +37,22 @@ EPS_INERTIA = 1e-12
 class EngineError(ValueError):
     """The MuJoCo plant cannot be built (no description, a bad file, a model it cannot
     simulate); the message is one line naming what and where."""
+
+
+_WARNINGS: list[str] = []     # MuJoCo's latest warnings in this process (the last one last)
+
+
+def _mujoco():
+    """The mujoco module, its warnings kept in _WARNINGS (the latest 20) instead of appended
+    to MUJOCO_LOG.TXT in the working directory."""
+    import mujoco
+    if mujoco.get_mju_user_warning() is None:
+        mujoco.set_mju_user_warning(_keep_warning)
+    return mujoco
+
+
+def _keep_warning(message: str) -> None:
+    _WARNINGS[:] = _WARNINGS[-19:] + [message.strip()]
 
 
 def _one_line(exc: Exception) -> str:
@@ -71,7 +88,7 @@ def mujoco_of(model, values=None, *, urdf_path: str = ''):
     joint actuator force range (the torque saturates there); both are dropped, as the
     inverse model knows no limits; geoms and meshes are dropped (mesh files are not opened)
     and contacts off (the model has none)."""
-    import mujoco
+    mujoco = _mujoco()
     mech = urdf.mechanics(model, values)
     path = urdf_path or mech['urdf']
     spec = _load('urdf', path, mujoco.MjSpec.from_file)
@@ -130,7 +147,7 @@ def mjcf_model(model, path: str):
     coordinate, named as the coordinate, and an actuator per input, named as the input
     (its gear the input's factor), nothing else moving. MuJoCo's own file: its masses,
     gravity and options are the plant's (the model's parameters do not reach it)."""
-    import mujoco
+    mujoco = _mujoco()
     m = _load('mjcf', path, mujoco.MjModel.from_xml_path)
     return (m,) + _addresses(m, model, list(model.q_names), f'mjcf: {path}')
 
@@ -138,7 +155,7 @@ def mjcf_model(model, path: str):
 def _addresses(m, model, joints: list[str], where: str) -> tuple[list[int], list[int]]:
     """(dof, qpos addresses) of ``joints`` (q in model order) in ``m``; its actuators must
     be the model's inputs, its degrees of freedom exactly these joints."""
-    import mujoco
+    mujoco = _mujoco()
     names = [m.joint(i).name for i in range(m.njnt)]
     one_dof = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
     for jn in joints:
@@ -227,7 +244,7 @@ class MujocoSim:
 
     def __init__(self, problem: Problem, q0: np.ndarray, v0: np.ndarray, *, h: float,
                  gains: Gains | None = None, urdf_path: str = '', mjcf_path: str = ''):
-        import mujoco
+        mujoco = _mujoco()
         if not (h > 0 and math.isfinite(h)):
             raise ValueError(f'the integration step must be positive, got {h!r}')
         self.problem, self.h = problem, float(h)
@@ -275,12 +292,13 @@ class MujocoSim:
                 ) -> tuple[np.ndarray, np.ndarray]:
         """len(u_ff) steps; row j of the arguments is the reference at the start of step j.
         Returns (states after each step (N, 2n), inputs applied (N, m))."""
-        import mujoco
+        mujoco = _mujoco()
         U_ff, Qd, Vd = (np.atleast_2d(np.asarray(a, float)) for a in (u_ff, q_d, v_d))
         steps = len(U_ff)
         X, U = np.empty((steps, 2 * self.n)), np.empty((steps, self.m))
         d, g = self.data, self.gains
         warned = sum(d.warning[w].number for w in self._bad)
+        del _WARNINGS[:]
         for j in range(steps):
             q, v = d.qpos[self.qadr], d.qvel[self.dof]
             U[j] = U_ff[j] + g.Kp @ (Qd[j] - q) + g.Kd @ (Vd[j] - v)
@@ -292,8 +310,8 @@ class MujocoSim:
             mujoco.mj_step(self.mj, d)
             X[j, :self.n], X[j, self.n:] = d.qpos[self.qadr], d.qvel[self.dof]
         if not np.all(np.isfinite(X)) or sum(d.warning[w].number for w in self._bad) > warned:
-            raise FloatingPointError(f'the simulation diverged (MuJoCo: a non-finite or huge '
-                                     f'state or input) '
-                                     f'after {self.steps} steps')
+            what = _WARNINGS[-1] if _WARNINGS else 'a non-finite state'
+            raise FloatingPointError(f'the simulation diverged after {self.steps} steps '
+                                     f'(MuJoCo: {what})')
         self.steps += steps
         return X, U
