@@ -1,12 +1,13 @@
 """plant: the simulated machine, closing the loop around the feedforward .
 
 Integrates the model's forward dynamics M v' = Q (RK4 at ``rate``) with its own parameter
-set (so a model mismatch can be set: ``-p m:=110.0``), under u = u_ff + feedback
-(``config/gains.yaml``, ``gains.<input>.<name>:=[kp, kd]``). u_ff, q_d, v_d are the
-feedforward's ``control_plan``/``plan`` interpolated at the plant's time (falling back to
-the latest ``control``/``predicted_state``). Publishes ``joint_states``, ``outputs``,
-``applied_control`` every ``step_period``, ``visualization`` (the machine, drawn by
-:mod:`ul_inverse.ros.markers`), ``/clock`` with ``sim_time``, and ``plant/status``
+set (so a model mismatch can be set: ``-p m:=110.0``), or with ``engine:=mujoco`` the
+machine's URDF (or ``mjcf``) in MuJoCo (:mod:`ul_inverse.loop.mujoco_plant`), under
+u = u_ff + feedback (``config/gains.yaml``, ``gains.<input>.<name>:=[kp, kd]``). u_ff, q_d,
+v_d are the feedforward's ``control_plan``/``plan`` interpolated at the plant's time
+(falling back to the latest ``control``/``predicted_state``). Publishes ``joint_states``,
+``outputs``, ``applied_control`` every ``step_period``, ``visualization`` (the machine,
+drawn by :mod:`ul_inverse.ros.markers`), ``/clock`` with ``sim_time``, and ``plant/status``
 (controls received, how late they came, steps without a plan: :mod:`ul_inverse.loop.latency`).
 
 Simulated time (``sim_time:=true``): the plant owns the clock. It publishes /clock(t),
@@ -37,6 +38,7 @@ from ..loop.latency import LatencyStats, MessageLatency
 from ..loop.planner import default_rest, start_motion
 from ..loop.settings import PLANT
 from ..loop.gains import default_gains, gain_targets, gains_from_mapping
+from ..loop.mujoco_plant import MujocoSim, check_engine
 from ..loop.simulation import PlanTable, PlantSim, initial_state
 from ..paths import config_dir
 from . import messages as msgs
@@ -69,7 +71,7 @@ class PlantNode(Node):
             + (f' moving at {np.round(self.start_rates, 6).tolist()}/s'
                if np.any(self.start_rates) else '')
             + (f', own parameters {own}' if own else '') + ', '
-            f'RK4 at {p["rate"]:g} Hz, tick {self.period_ns / 1e9:g} s, '
+            f'{self.engine_note} at {p["rate"]:g} Hz, tick {self.period_ns / 1e9:g} s, '
             f'{"simulated time (lockstep)" if self.sim_time else "wall clock"}, '
             f'{self._saturation_phrase()}; '
             f'gains {self.sim.gains.as_mapping(model)}')
@@ -93,7 +95,7 @@ class PlantNode(Node):
         if not p['feedback']:
             gains = gains_from_mapping(model, {})
         self.limits = node_limits(model, p['limits_file'])
-        self.sim = PlantSim(self.problem, q0, v0, h=self.h, gains=gains, limits=self.limits)
+        self.sim = self._engine(p, q0, v0, gains)
         self.saturated_seen = self.sim.saturated.copy()     # at the last status
         self.hold_u, self.hold_q, self.hold_v = u0, q0, v0
         now = 0 if self.sim_time else self.get_clock().now().nanoseconds
@@ -121,6 +123,17 @@ class PlantNode(Node):
         self.done = self.failed = False
         self.wait_for_goals = p['wait_for_goals'] if self.sim_time else 0
         self.started = self.wait_for_goals == 0
+
+    def _engine(self, p: dict, q0, v0, gains):
+        """The simulator of ``engine``: PlantSim (the model's RK4) or MujocoSim."""
+        check_engine(p['engine'], p['urdf'], p['mjcf'])
+        if p['engine'] == 'model':
+            self.engine_note = 'RK4'
+            return PlantSim(self.problem, q0, v0, h=self.h, gains=gains, limits=self.limits)
+        sim = MujocoSim(self.problem, q0, v0, h=self.h, gains=gains,
+                        urdf_path=p['urdf'], mjcf_path=p['mjcf'], limits=self.limits)
+        self.engine_note = f'MuJoCo RK4 ({sim.source})'
+        return sim
 
     def _make_io(self, p: dict) -> None:
         self.markers = self._markers(p['visualization'])
