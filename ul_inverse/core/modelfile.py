@@ -103,6 +103,18 @@ def _plain(node: yaml.Node, path: str) -> Any:
         raise _fail(path, line, f'not a YAML value: {node.value!r}') from None
 
 
+def check_counts(path: str, line_outputs: int, line_inputs: int, m_out: int, m: int,
+                 coords: str, n: int, hint: str) -> None:
+    """The method's class: as many outputs as inputs, fewer inputs than coordinates
+    (``coords``: how the n coordinates are called there; ``hint``: what to do)."""
+    if m_out != m:
+        raise _fail(path, line_outputs, f'{m_out} outputs for {m} inputs: the servo-constraint '
+                    'method needs as many outputs as inputs')
+    if m >= n:
+        raise _fail(path, line_inputs, f'{m} inputs for {coords}: not an underactuated system '
+                    f'(m < n needed{hint})')
+
+
 def _fail(path: str, line: int, message: str) -> ModelError:
     return ModelError(f'{path}: line {line}: {message}')
 
@@ -236,12 +248,8 @@ def load_model_file(path: str) -> Model:
             raise _fail(path, lines[k], f'{k!r} must be a mapping')
     outputs = list(doc['outputs'])
     forces = doc['generalized_forces']
-    if len(outputs) != len(inputs):
-        raise _fail(path, lines['outputs'], f'{len(outputs)} outputs for {len(inputs)} inputs: '
-                    'the servo-constraint method needs as many outputs as inputs')
-    if len(inputs) >= len(coords):
-        raise _fail(path, lines['inputs'], f'{len(inputs)} inputs for {len(coords)} coordinates: '
-                    'not an underactuated system (m < n needed)')
+    check_counts(path, lines['outputs'], lines['inputs'], len(outputs), len(inputs),
+                 f'{len(coords)} coordinates', len(coords), '')
     for name in forces:
         if name not in coords:
             raise _fail(path, forces[name].line, f'generalized_forces: {name!r} is not a coordinate')

@@ -76,7 +76,7 @@ import yaml
 from .files import InputError
 from .model import Equations, Margin, Model, ModelError, Parameter, Symbols, lagrange
 from .modelfile import (CONSTANTS, FUNCTIONS, ExpressionParser, Text, _fail, _parameters,
-                        read_mapping)
+                        check_counts, read_mapping)
 
 KEYS = {'name', 'description', 'urdf', 'joints', 'actuated', 'outputs', 'parameters',
         'reflected_inertia', 'springs', 'damping', 'input_scale', 'gravity', 'margins',
@@ -524,12 +524,8 @@ def _build(path: str, doc: dict, lines: dict, urdf_path: str, urdf_raw: bytes) -
     for o in outputs:
         if not isinstance(o, str) or not o.isidentifier():
             raise _fail(path, lines['outputs'], f'outputs: {o!r} is not a usable output name')
-    if len(outputs) != len(inputs):
-        raise _fail(path, lines['outputs'], f'{len(outputs)} outputs for {len(inputs)} inputs: '
-                    'the servo-constraint method needs as many outputs as inputs')
-    if len(inputs) >= len(coords):
-        raise _fail(path, lines['actuated'], f'{len(inputs)} inputs for {len(coords)} moving joints: '
-                    'not an underactuated system (m < n needed: leave some joints passive)')
+    check_counts(path, lines['outputs'], lines['actuated'], len(outputs), len(inputs),
+                 f'{len(coords)} moving joints', len(coords), ': leave some joints passive')
     out_defs = []
     for o in outputs:
         spec = outputs_spec[o]

@@ -187,7 +187,8 @@ class GoalReport:
 
 
 @dataclass
-class Counters:
+class PlannerCounts:
+    """Windows and goals so far (the solver's own counts are ``solver.Counters``)."""
     windows: int = 0
     failed_windows: int = 0
     goals_accepted: int = 0
@@ -212,7 +213,7 @@ class Planner:
         self.k_bdf = METHODS[config.method]
         self.need = max(self.k_bdf, PREDICTOR_DEPTH)
         self.n_window = int(round(config.horizon / config.dt))
-        self.counters = Counters()
+        self.counters = PlannerCounts()
         self.last_window: WindowReport | None = None
         self.last_goal: GoalReport | None = None
         self.last_error: str = ''

@@ -33,25 +33,15 @@ def initial_state(problem: Problem, start_outputs: np.ndarray, *,
     outputs' rates) the steady straight motion there instead: a ship under way, an
     aircraft in trim (for the plant's own parameters)."""
     model = problem.model
+    outputs, coords = ('outputs', model.output_names), ('coordinates', model.q_names)
     y = np.asarray(start_outputs, dtype=float).copy()
     if len(output_offset):
-        off = np.asarray(output_offset, dtype=float)
-        if off.shape != (model.m,):
-            raise ValueError(f'initial_offset must have {model.m} values (outputs '
-                             f'{", ".join(model.output_names)}), got {len(off)}')
-        y = y + off
+        y = y + _values('initial_offset', output_offset, *outputs)
     yd = np.zeros(model.m) if velocity is None or not len(velocity) else \
-        np.asarray(velocity, dtype=float)
-    if yd.shape != (model.m,):
-        raise ValueError(f'start_velocity must have {model.m} values (outputs '
-                         f'{", ".join(model.output_names)}), got {len(yd)}')
+        _values('start_velocity', velocity, *outputs)
     q, v, u = steady_state(problem, y, yd)
     if len(q_offset):
-        dq = np.asarray(q_offset, dtype=float)
-        if dq.shape != (model.n,):
-            raise ValueError(f'initial_q_offset must have {model.n} values (coordinates '
-                             f'{", ".join(model.q_names)}), got {len(dq)}')
-        q = q + dq
+        q = q + _values('initial_q_offset', q_offset, *coords)
     if not (np.all(np.isfinite(q)) and np.all(np.isfinite(u))):
         raise ValueError(f'no equilibrium found at outputs {y.tolist()}')
     if np.any(yd):
@@ -60,6 +50,16 @@ def initial_state(problem: Problem, start_outputs: np.ndarray, *,
             raise ValueError(f'no steady motion found at outputs {y.tolist()}, rates '
                              f'{yd.tolist()} (accelerations {resid:.3g} left)')
     return q, v, u
+
+
+def _values(setting: str, values: Sequence[float], what: str, names: Sequence[str]
+            ) -> np.ndarray:
+    """``values`` as floats, one per name; ValueError naming the setting otherwise."""
+    arr = np.asarray(values, dtype=float)
+    if arr.shape != (len(names),):
+        raise ValueError(f'{setting} must have {len(names)} values ({what} '
+                         f'{", ".join(names)}), got {arr.size}')
+    return arr
 
 
 def step_function(problem: Problem) -> ca.Function:
