@@ -95,7 +95,10 @@ class ReplayNode(Node):
         self.clock_publisher.publish(msg)
 
     def all_subscribed(self) -> bool:
-        return all(p.get_subscription_count() > 0 for p in self.publishers_by_topic.values())
+        publishers = list(self.publishers_by_topic.values())
+        if self.clock_publisher is not None:     # (a reader of the clock too)
+            publishers.append(self.clock_publisher)
+        return all(p.get_subscription_count() > 0 for p in publishers)
 
     def wait_for_acks(self, timeout: float) -> None:
         end = time.monotonic() + timeout
@@ -152,7 +155,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help='wait S seconds after creating the publishers')
     p.add_argument('--wait-for-subscribers', type=float, nargs='?', const=10.0, default=None,
                    metavar='S', help='first wait (at most S s, default 10) until every topic '
-                   'has a subscriber')
+                   'has a subscriber (/clock too, with --clock)')
     return p
 
 
