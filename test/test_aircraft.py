@@ -233,7 +233,7 @@ def test_residuals_of_the_equations_shrink_in_proportion_to_dt():
 
 # --- forward simulation -------------------------------------------------------------------
 
-def test_open_loop_flight_of_the_inverse_model_stays_within_half_a_metre_for_30_s():
+def test_open_loop_flight_of_the_inverse_model_stays_within_15_cm_for_30_s():
     r = solved('aircraft_example', 0.01)
     assert r.t[-1] == pytest.approx(30.0)
     u_of_t = CubicSpline(r.t, r.u)       # u_d between the steps (C2: no kinks to resolve)
@@ -243,7 +243,7 @@ def test_open_loop_flight_of_the_inverse_model_stays_within_half_a_metre_for_30_
     assert sol.success
     path = example('aircraft_example').derivative(sol.t, 0)[:, :3]
     deviation = np.linalg.norm(sol.y[:3].T - path, axis=1)
-    assert deviation.max() < 0.5        # measured 0.046 m (backward Euler, dt = 10 ms)
+    assert deviation.max() < 0.15       # measured 0.046 m (backward Euler, dt = 10 ms)
 
 
 def test_the_plant_variant_running_away_is_refused_by_a_control_limit():

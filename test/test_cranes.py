@@ -87,10 +87,26 @@ def test_the_coordinates_are_the_closed_form_to_newton_accuracy(name):
     assert np.max(np.abs(result.q - closed_form(name, result.t).q)) <= 1e-8
 
 
+# max |u - exact| / max |exact| of [F1 or Mb, F2 or F, Mw] at 1 ms (backward Euler), as
+# measured; the bound is 3x. Mw is exact to ~1e-6 of its size, so a drum inertia dropped
+# (J_w l''/rho, ~0.5 % of Mw) or any payload-mass error shows there.
+MEASURED_U_ERROR = {
+    'overhead_hoisting_rest_to_rest': (3.8e-3, 5.1e-4, 1.6e-6),
+    'overhead_lowering_heavy_payload': (8.2e-3, 1.3e-3, 5.3e-6),
+    'overhead_swinging_in_motion': (4.4e-4, 6.2e-5, 5.4e-7),
+    'overhead_hoisting_from_motion': (4.8e-3, 6.9e-4, 7.2e-7),
+    'rotary_hoisting_rest_to_rest': (1.7e-3, 4.5e-4, 1.6e-6),
+    'rotary_lowering_light_jib': (1.5e-3, 5.9e-4, 2.3e-6),
+    'rotary_slewing_in_motion': (1.3e-4, 6.8e-5, 1.1e-7),
+    'rotary_lowering_from_motion': (6.7e-3, 5.7e-4, 7.0e-6),
+}
+
+
 @pytest.mark.parametrize('name', MOTIONS)
-def test_the_inputs_are_within_3_percent_of_the_closed_form_at_1_ms(name):
+def test_the_inputs_are_within_3x_the_measured_error_of_the_closed_form_at_1_ms(name):
     result = solved(name)
-    assert np.all(rel_max_error(result.u, closed_form(name, result.t).u) <= 0.03)
+    error = rel_max_error(result.u, closed_form(name, result.t).u)
+    assert np.all(error <= 3 * np.array(MEASURED_U_ERROR[name])), error
 
 
 @pytest.mark.parametrize('name', MOTIONS)
@@ -136,10 +152,11 @@ def forward_simulate(prob, result, duration):
 
 @pytest.mark.parametrize('name', ['overhead_hoisting_rest_to_rest', 'overhead_swinging_in_motion',
                                   'rotary_lowering_light_jib', 'rotary_lowering_from_motion'])
-def test_the_computed_inputs_drive_the_payload_along_the_path_within_5_mm(name):
+def test_the_computed_inputs_drive_the_payload_along_the_path_within_2_mm(name):
     system, motion, params = MOTIONS[name]
     t, y = forward_simulate(problem(system, params), solved(name), 3.0)
-    assert np.max(np.abs(y - motion.derivative(t, 0))) <= 5e-3
+    # measured 0.67-0.74 mm for the four motions (backward Euler's O(dt) inputs, dt = 1 ms)
+    assert np.max(np.abs(y - motion.derivative(t, 0))) <= 2e-3
 
 
 @pytest.mark.parametrize('system', ['overhead_crane', 'rotary_crane'])

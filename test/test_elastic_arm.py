@@ -24,15 +24,22 @@ def one_link(params):
     return Problem(get_model('elastic_arm', {'links': 1}), params)
 
 
-@pytest.mark.parametrize('params', [ONE, ONE_STIFF], ids=['benchmark', 'stiff'])
+# max |tau1 - exact| / max |exact| at 1 ms (backward Euler), as measured; the bound is 3x
+MEASURED_TAU_ERROR = {
+    ('rest_to_rest', 'benchmark'): 1.2e-3, ('in_motion', 'benchmark'): 7.8e-4,
+    ('from_hanging_offset', 'benchmark'): 3.7e-3, ('rest_to_rest', 'stiff'): 6.3e-4,
+    ('in_motion', 'stiff'): 4.0e-4, ('from_hanging_offset', 'stiff'): 2.1e-3}
+
+
+@pytest.mark.parametrize('params', ['benchmark', 'stiff'])
 @pytest.mark.parametrize('name', MOTIONS)
 def test_one_link_matches_the_closed_form(name, params):
-    motion = MOTIONS[name]
-    result = solve(one_link(params), motion, Options(dt=1e-3, method='euler'))
+    motion, values = MOTIONS[name], dict(benchmark=ONE, stiff=ONE_STIFF)[params]
+    result = solve(one_link(values), motion, Options(dt=1e-3, method='euler'))
     assert result.success, result.message
-    q, v, u = flat.elastic_arm_1(derivs(motion, result.t)[..., 0], **params)
-    assert np.max(np.abs(result.q - q)) <= 1e-9
-    assert rel_max_error(result.u, u)[0] <= 0.01
+    q, v, u = flat.elastic_arm_1(derivs(motion, result.t)[..., 0], **values)
+    assert np.max(np.abs(result.q - q)) <= 1e-9          # measured 2.2e-16
+    assert rel_max_error(result.u, u)[0] <= 3 * MEASURED_TAU_ERROR[name, params]
 
 
 @pytest.mark.parametrize('name', ['rest_to_rest', 'in_motion'])

@@ -2,6 +2,7 @@
 import numpy as np
 import pytest
 
+import flat
 from helpers import Sinusoid, cubic_output_model
 from ul_inverse.core.models import get_model
 from ul_inverse.core.projection import choose_partition, solve_projection
@@ -40,9 +41,11 @@ def test_a_singular_constraint_part_way_stops_with_the_time_and_keeps_the_solved
     motion = RestToRest([1.0], [-1.0], 0.0, 2.0)      # x2^3 from 1 to -1: x2 passes 0
     result = solve(problem, motion, Options(dt=1e-3))
     assert result.status == 'failed'
-    assert 0.5 < result.t_fail < 1.5
-    assert f't={result.t_fail:.6g} s' in result.message
-    assert len(result.t) >= 500 and result.t[-1] < result.t_fail
+    # the smoothstep is odd about its midpoint: x2 = gamma^(1/3) is 0 at exactly t = 1.0,
+    # a grid time, where C = 3 x2^2 = 0; the solved part ends one step before it
+    assert result.t_fail == pytest.approx(1.0, abs=1e-9)
+    assert 'failed at t=1 s: Newton did not converge' in result.message
+    assert len(result.t) == 1000 and result.t[-1] == pytest.approx(0.999, abs=1e-9)
     assert np.all(np.isfinite(result.u))
 
 
@@ -79,4 +82,12 @@ def test_newton_converges_whatever_the_size_of_the_forces(method):
     motion = RestToRest([0.0], [1.0], 0.0, 2.0)
     result = solve(Problem(get_model('two_mass'), params), motion, Options(dt=1e-3, method=method))
     assert result.success, result.message
+    # measured 2.16 (euler) and 2.62 (bdf4) iterations a step
     assert result.counters.newton_iterations <= 3 * result.counters.steps
+    # and the answer is the closed form (paper eq. 4.4): max |F - exact| / max |exact|
+    # measured 1.5e-3 (euler, first order) and 2.7e-9 (bdf4); positions 1.1e-16
+    q, v, u = flat.two_mass(np.array([motion.derivative(result.t, k) for k in range(5)])[..., 0],
+                            **params)
+    assert np.max(np.abs(result.q - q)) <= 1e-12
+    bound = {'euler': 4.5e-3, 'bdf4': 1e-8}[method]
+    assert np.max(np.abs(result.u - u)) <= bound * np.max(np.abs(u))

@@ -24,12 +24,18 @@ def solve_and_compare(motion, params, dt, method='euler'):
     return result, q, v, u
 
 
-@pytest.mark.parametrize('params', [DEFAULTS, OTHER], ids=['defaults', 'other'])
+# max |F - exact| / max |exact| at 1 ms (backward Euler), as measured; the bound is 3x
+MEASURED_F_ERROR = {('rest_to_rest', 'defaults'): 1.9e-3, ('in_motion', 'defaults'): 9.8e-4,
+                    ('rest_to_rest', 'other'): 3.3e-3, ('in_motion', 'other'): 1.6e-3}
+
+
+@pytest.mark.parametrize('params', ['defaults', 'other'])
 @pytest.mark.parametrize('name', MOTIONS)
-def test_positions_are_exact_and_force_within_one_percent(name, params):
-    result, q, v, u = solve_and_compare(MOTIONS[name], params, 1e-3)
-    assert np.max(np.abs(result.q - q)) <= 1e-9
-    assert rel_max_error(result.u, u)[0] <= 0.01
+def test_positions_are_exact_and_force_within_3x_the_measured_error(name, params):
+    result, q, v, u = solve_and_compare(MOTIONS[name], dict(defaults=DEFAULTS, other=OTHER)[params],
+                                        1e-3)
+    assert np.max(np.abs(result.q - q)) <= 1e-9          # measured 1.1e-16
+    assert rel_max_error(result.u, u)[0] <= 3 * MEASURED_F_ERROR[name, params]
 
 
 @pytest.mark.parametrize('name', MOTIONS)
