@@ -12,6 +12,7 @@ from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicSpline
 
 from conftest import VENV_BIN
+import ship_inverse
 from helpers import fitted_order
 from ul_inverse.core.analysis import analyze_states
 from ul_inverse.core.files import read_params, read_trajectory
@@ -105,6 +106,25 @@ def turn(duration, U=3.0, t_turn=10.0, t_end=None):
     return Sampled(t, y, yd, ydd)
 
 
+def internal_slopes(times, q, v, x_P):
+    """The largest real part of the independent internal dynamics linearized at each
+    solved state: d r / d psi of psi' = r(psi, t) at the default point, the eigenvalues of
+    the (psi, r) ODE for an x_P where the rudder moves P sideways."""
+    traj, h, out = example('ship_example'), 1e-6, []
+    for t, qi, vi in zip(times, q, v):
+        if x_P is None:
+            xp = ship_inverse.neutral_point()
+            rate = lambda psi: ship_inverse.yaw_rate(ship_inverse.C, xp, traj, t, psi)
+            out.append((rate(qi[2] + h) - rate(qi[2] - h)) / (2 * h))
+        else:
+            x0 = np.array([qi[2], vi[2]])
+            f = lambda x: np.array([x[1], ship_inverse.rdot_delta(ship_inverse.C, x_P, traj,
+                                                                   t, x[0], x[1])[0]])
+            J = np.column_stack([(f(x0 + h * e) - f(x0 - h * e)) / (2 * h) for e in np.eye(2)])
+            out.append(float(np.max(np.linalg.eigvals(J).real)))
+    return out
+
+
 def sampled_rows(result, count=400):
     return np.unique(np.linspace(1, len(result.t) - 2, count).astype(int))
 
@@ -162,7 +182,12 @@ def test_default_point_is_the_papers_mixed_realization():
     assert s.p_range == (1, 1)
     # velocity-dependent hull forces leave one slow, decaying mode (heading about P)
     assert s.internal['dimension'] == 1 and s.internal['bounded']
-    assert -0.2 < s.internal['real_part_range'][1] < -0.03
+    # the independent inverse (ship_inverse.py) has the internal dynamics psi' = r(psi, t);
+    # d r / d psi at the same states: [-0.10543, -0.074169], the analysis [-0.10505,
+    # -0.074169] (the low end is where the solved states are O(dt) off)
+    slopes = internal_slopes(r.t[::50], r.q[::50], r.v[::50], x_P=None)
+    assert s.internal['real_part_range'][1] == pytest.approx(max(slopes), rel=1e-6)
+    assert s.internal['real_part_range'][0] == pytest.approx(min(slopes), rel=1e-2)
 
 
 def test_output_at_the_cg_leaves_unbounded_internal_yaw_dynamics():
@@ -172,10 +197,20 @@ def test_output_at_the_cg_leaves_unbounded_internal_yaw_dynamics():
     assert (s.p, s.realization) == (2, 'orthogonal')
     assert s.internal['free_coordinates'] == ['psi']
     assert s.internal['dimension'] == 2 and not s.internal['bounded']
-    assert s.internal['real_part_range'][1] == pytest.approx(0.52, abs=0.15)
+    # the independent (psi, r) ODE linearized at the same states: largest real part
+    # 0.65169, the analysis 0.65071 (measured 1.5e-3 apart: the last states, O(dt) off)
+    slopes = internal_slopes(r.t[::50], r.q[::50], r.v[::50], x_P=0.0)
+    assert s.internal['real_part_range'][1] == pytest.approx(max(slopes), rel=5e-3)
     assert any('unbounded' in note and 'psi' in note for note in s.notes)
-    # the yaw runs away until the rudder cannot follow: infeasible, with the time
-    assert r.status == 'infeasible' and 50.0 < r.t_fail < 80.0
+    # the yaw runs away until the rudder cannot follow: infeasible, with the time; the
+    # independent inverse first needs more than delta_max at t = 56.30 s on the 10 ms
+    # grid, backward Euler (O(dt) off in the unstable yaw) at 56.28 s as measured
+    grid = np.arange(50.0, 57.0, 0.01)
+    delta = ship_inverse.solve_ship(example('ship_example'), grid, x_P=0.0, t_stop=57.0,
+                                    rtol=1e-9)[:, 2]
+    expected = grid[np.argmax(np.abs(delta) > problem().params['delta_max'])]
+    assert expected == pytest.approx(56.30, abs=1e-6)
+    assert r.status == 'infeasible' and r.t_fail == pytest.approx(expected, abs=0.05)
 
 
 # --- the solution satisfies the model -----------------------------------------------------
@@ -212,7 +247,7 @@ def test_residuals_of_the_equations_shrink_in_proportion_to_dt():
 
 @pytest.mark.parametrize('method', ['euler', 'bdf4'])
 @pytest.mark.parametrize('name', ['ship_example', 'ship_turn'])
-def test_open_loop_forward_simulation_stays_within_a_metre_of_the_path(name, method):
+def test_open_loop_forward_simulation_stays_within_3x_the_measured_deviation(name, method):
     r = solved(name, 0.01, method=method)
     u_of_t = CubicSpline(r.t, r.u)       # u_d between the steps (C2: no kinks to resolve)
     sol = solve_ivp(lambda t, x: ship_rhs(x, u_of_t(t)), (r.t[0], r.t[-1]),
@@ -222,15 +257,24 @@ def test_open_loop_forward_simulation_stays_within_a_metre_of_the_path(name, met
     x_P = problem().params['x_P']
     P = sol.y[:2].T + x_P * np.column_stack([np.cos(sol.y[2]), np.sin(sol.y[2])])
     deviation = np.linalg.norm(P - example(name).derivative(sol.t, 0), axis=1)
-    assert deviation.max() < {'euler': 1.0, 'bdf4': 0.01}[method]
+    # measured: euler 0.024 m (example) and 0.14 m (turn), bdf4 3.6e-6 and 9.8e-6 m
+    bound = {('ship_example', 'euler'): 0.07, ('ship_turn', 'euler'): 0.4,
+             ('ship_example', 'bdf4'): 1e-5, ('ship_turn', 'bdf4'): 3e-5}[name, method]
+    assert deviation.max() < bound
 
 
 # --- feasibility --------------------------------------------------------------------------
 
 def test_a_turn_that_needs_more_rudder_than_the_limit_is_refused_with_the_time():
-    r = solve(problem(), turn(20.0), Options(dt=0.01))
+    traj = turn(20.0)
+    r = solve(problem(), traj, Options(dt=0.01))
     assert r.status == 'infeasible'
-    assert 10.0 < r.t_fail < 30.0
+    # the independent inverse first needs more than delta_max at t = 12.31 s on the grid;
+    # the solver refuses there (measured: the same grid time), within a step allowed
+    grid = np.arange(10.0, 15.0, 0.01)
+    delta = ship_inverse.solve_ship(traj, grid, t_stop=16.0)[:, 2]
+    expected = grid[np.argmax(np.abs(delta) > problem().params['delta_max'])]
+    assert r.t_fail == pytest.approx(expected, abs=0.01 + 1e-9)
     assert 'rudder' in r.message and f't={r.t_fail:.6g} s' in r.message
     assert np.all(np.abs(r.u[:, 0]) <= problem().params['delta_max'])
     assert r.t[-1] < r.t_fail
