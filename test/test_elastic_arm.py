@@ -86,6 +86,28 @@ def test_two_links_follow_when_the_inputs_drive_a_forward_simulation(motion):
     assert np.max(np.abs(sim.y[:2].T - motion.derivative(sim.t, 0))) <= 1e-3
 
 
+# max |tau - exact| / max |exact| per input at 1 ms against the closed form, as measured
+MEASURED_TWO_LINK = {('rest_to_rest', 'euler'): (6.8e-5, 6.4e-4),
+                     ('rest_to_rest', 'bdf4'): (1.2e-9, 1.9e-8),
+                     ('in_motion', 'euler'): (1.6e-5, 1.1e-4),
+                     ('in_motion', 'bdf4'): (5.0e-10, 1.1e-9)}
+
+
+@pytest.mark.parametrize('method', ['euler', 'bdf4'])
+@pytest.mark.parametrize('name', ['rest_to_rest', 'in_motion'])
+def test_two_links_match_the_closed_form_of_the_link_torques_and_springs(name, method):
+    """flat.elastic_arm_2: the textbook two-link torques, theta = q + tau_link / K."""
+    motion = {'rest_to_rest': RestToRest([HANGING, 0.0], [HANGING + 0.8, -0.6], 0.0, 2.0),
+              'in_motion': Sinusoid(c=[0.2, -0.3], b=[0.2, 0.1], a=[0.3, 0.4], w=[2.0, 2.5],
+                                    phi=[0.0, 1.0])}[name]
+    result = solve(Problem(get_model('elastic_arm')), motion, Options(dt=1e-3, method=method))
+    assert result.success, result.message
+    q, v, u = flat.elastic_arm_2(derivs(motion, result.t))
+    # theta: measured 8.0e-7 rad (euler, O(dt)), 2.4e-14 (bdf4)
+    assert np.max(np.abs(result.q - q)) <= {'euler': 2.5e-6, 'bdf4': 1e-12}[method]
+    assert np.all(rel_max_error(result.u, u) <= 3 * np.array(MEASURED_TWO_LINK[name, method]))
+
+
 def test_near_the_unstable_horizontal_the_higher_order_inputs_still_hold_the_links():
     """Open loop the horizontal arm falls away from any small input error (exponentially):
     backward Euler's O(dt) inputs leave it ~1e-2 rad off after 3 s, BDF4's within 1e-6."""
