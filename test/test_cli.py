@@ -22,8 +22,26 @@ def write(path, text):
 
 
 def good_csv(tmp_path, name='traj.csv'):
+    """s = 0.5 + 0.4 t^2 on [0, 1], exact in its samples: s'' = 0.8 and s'''' = 0, so
+    two_mass needs F = (m1 + m2) 0.8 and x1 = (m2/k) 0.8 + s - d throughout (eq. 4.4)."""
     rows = ['t,s'] + [f'{0.05 * i:.2f},{0.5 + 0.01 * i ** 2 / 10:.6f}' for i in range(21)]
     return write(tmp_path / name, '\n'.join(rows) + '\n')
+
+
+def read_result(path):
+    with open(path) as f:
+        rows = list(csv.reader(f))
+    return rows[0], np.array(rows[1:], dtype=float)
+
+
+def assert_the_quadratics_closed_form(data, m1=1.0, m2=1.0, k=100.0, d=0.5, tol_F=3.5e-7):
+    """Columns t, x1, x2, v1, v2, F against the closed form of ``good_csv``'s motion."""
+    t = data[:, 0]
+    s = 0.5 + 0.4 * t ** 2
+    assert np.max(np.abs(data[:, 2] - s)) <= 1e-12                      # measured 4.7e-14
+    assert np.max(np.abs(data[:, 1] - (m2 / k * 0.8 + s - d))) <= 1e-10  # 2.5e-12, 5.0e-12
+    assert np.max(np.abs(data[:, 3:5] - 0.8 * t[:, None])) <= 3e-9      # 3.5e-10, 7.0e-10
+    assert np.max(np.abs(data[:, 5] - (m1 + m2) * 0.8)) <= tol_F
 
 
 @pytest.mark.parametrize('system, expected', [
@@ -43,12 +61,12 @@ def test_solve_writes_the_result_csv_with_the_contract_header(tmp_path):
     proc = run('solve', 'two_mass', '--trajectory', good_csv(tmp_path), '--dt', '0.01',
                '--out', str(out))
     assert proc.returncode == 0, proc.stderr
-    with open(out) as f:
-        rows = list(csv.reader(f))
-    assert rows[0] == ['t', 'q.x1', 'q.x2', 'v.x1', 'v.x2', 'u.F']
-    data = np.array(rows[1:], dtype=float)
-    assert data[0, 0] == 0.0 and len(data) == 101
-    assert np.all(np.isfinite(data))
+    header, data = read_result(out)
+    assert header == ['t', 'q.x1', 'q.x2', 'v.x1', 'v.x2', 'u.F']
+    assert len(data) == 101
+    np.testing.assert_allclose(data[:, 0], 0.01 * np.arange(101), rtol=0, atol=1e-12)
+    # F = 1.6 N throughout, first row included: measured within 1.1e-7 N
+    assert_the_quadratics_closed_form(data)
 
 
 def test_solve_reads_parameters_from_a_flat_or_a_ros_file(tmp_path):
@@ -61,6 +79,9 @@ def test_solve_reads_parameters_from_a_flat_or_a_ros_file(tmp_path):
                    '--params', params, '--out', str(out))
         assert proc.returncode == 0, proc.stderr
         outs.append(out.read_text())
+        # both files are read: m1 = 2, k = 50 give F = 2.4 N and x1 = s - 0.484 (the
+        # defaults: 1.6 N and s - 0.492); F measured within 4.5e-7 N
+        assert_the_quadratics_closed_form(read_result(out)[1], m1=2.0, k=50.0, tol_F=1.5e-6)
     assert outs[0] == outs[1]
 
 
@@ -129,14 +150,18 @@ def test_bad_arguments_get_one_clear_line(tmp_path, args, match):
 
 
 def test_yaml_trajectories_are_read_like_csv(tmp_path):
-    y = write(tmp_path / 'traj.yaml', 't: [0, 0.5, 1.0]\ns: [0.5, 0.6, 0.8]\n')
-    c = write(tmp_path / 'traj.csv', 't,s\n0,0.5\n0.5,0.6\n1.0,0.8\n')
+    """The motion of ``good_csv`` as YAML lists: the same result, and it is the closed form
+    (a reader that dropped or shifted samples would not give F = 1.6 N throughout)."""
+    t = [round(0.05 * i, 2) for i in range(21)]
+    s = [round(0.5 + 0.01 * i ** 2 / 10, 6) for i in range(21)]
+    y = write(tmp_path / 'traj.yaml', f't: {t}\ns: {s}\n')
     outs = []
-    for path in (y, c):
+    for path in (y, good_csv(tmp_path)):
         out = tmp_path / (os.path.basename(path) + '.out.csv')
         proc = run('solve', 'two_mass', '--trajectory', path, '--dt', '0.01', '--out', str(out))
         assert proc.returncode == 0, proc.stderr
         outs.append(out.read_text())
+        assert_the_quadratics_closed_form(read_result(out)[1])
     assert outs[0] == outs[1]
 
 

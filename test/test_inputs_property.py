@@ -63,9 +63,17 @@ def test_binary_garbage_is_refused_in_one_line(tmp_path, raw):
         path = tmp_path / name
         path.write_bytes(raw)
         try:
-            read_trajectory(str(path), ('s',))
+            data = read_trajectory(str(path), ('s',))
         except InputError as exc:
-            assert '\n' not in str(exc)
+            assert '\n' not in str(exc) and str(path) in str(exc)
+            if b'\x00' in raw:
+                assert 'not a text file' in str(exc)
+            continue
+        # read: then the bytes were a text trajectory after all, and what was read is one
+        raw.decode('utf-8-sig')
+        assert b'\x00' not in raw
+        assert len(data.t) >= 2 and data.y.shape == (len(data.t), 1)
+        assert np.all(np.isfinite(data.y)) and np.all(np.diff(data.t) > 0)
 
 
 @SETTINGS
@@ -125,16 +133,29 @@ def test_values_far_out_of_range_never_write_a_nan(tmp_path, t, y):
         assert np.all(np.isfinite(data))
 
 
-def test_a_trajectory_of_100000_points_is_read_and_solved(tmp_path):
+def test_a_trajectory_of_100000_points_is_read_and_solved_to_the_closed_form(tmp_path):
+    """s = 0.5 sin t with its rates (dense positions alone from a start in motion are a
+    documented limit: doc/sampled_motions.md), solved to two_mass's closed form (eq. 4.4):
+    x1 = s - 0.005 sin t - 0.5, F = -0.995 sin t."""
     t = np.linspace(0.0, 10.0, 100_000)
     path = tmp_path / 'long.csv'
-    np.savetxt(path, np.column_stack([t, 0.5 * np.sin(t)]), delimiter=',', header='t,s', comments='')
+    np.savetxt(path, np.column_stack([t, 0.5 * np.sin(t), 0.5 * np.cos(t), -0.5 * np.sin(t)]),
+               delimiter=',', header='t,s,s_dot,s_ddot', comments='')
     out = tmp_path / 'out.csv'
     code, _, err = run_cli('solve', 'two_mass', '--trajectory', str(path), '--dt', '0.01',
                            '--out', str(out))
     assert code == 0, err
     data = np.loadtxt(out, delimiter=',', skiprows=1)
-    assert data.shape == (1001, 6) and np.all(np.isfinite(data))
+    assert data.shape == (1001, 6)
+    t = data[:, 0]
+    np.testing.assert_allclose(t, 0.01 * np.arange(1001), rtol=0, atol=1e-12)
+    s = 0.5 * np.sin(t)
+    # measured: x 2.2e-16, v 1.0e-9, F 2.0e-9 N (first row 3.6e-11)
+    assert np.max(np.abs(data[:, 1] - (s - 0.005 * np.sin(t) - 0.5))) <= 1e-12
+    assert np.max(np.abs(data[:, 2] - s)) <= 1e-12
+    assert np.max(np.abs(data[:, 3] - 0.495 * np.cos(t))) <= 3e-9
+    assert np.max(np.abs(data[:, 4] - 0.5 * np.cos(t))) <= 3e-9
+    assert np.max(np.abs(data[:, 5] + 0.995 * np.sin(t))) <= 6e-9
 
 
 EXPR_ATOMS = st.sampled_from(['x1', 'x2', 'x1_dot', 'k', 'F', '2', '0.5', 'pi', 'sin(x1)',
