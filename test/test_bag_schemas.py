@@ -54,9 +54,30 @@ def test_every_loop_type_definition_gives_an_mcap_ros2_decoder(msgtype):
     assert DecoderFactory().decoder_for('cdr', schema) is not None
 
 
+def rihs01(msgtype):
+    """REP 2011's type hash computed here: sha256 of the type description (the installed
+    <pkg>/msg/<Type>.json's type_description_msg) without the default values, as JSON
+    with ', ' and ': ' separators in the file's key order."""
+    import copy
+    import hashlib
+    import json
+    import os
+    pkg, _, name = msgtype.split('/')
+    share = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                         '.venv', 'share', pkg, 'msg', f'{name}.json')
+    with open(share, encoding='utf-8') as f:
+        described = copy.deepcopy(json.load(f)['type_description_msg'])
+    for td in [described['type_description']] + described['referenced_type_descriptions']:
+        for field in td['fields']:
+            del field['default_value']
+    text = json.dumps(described, separators=(', ', ': '), ensure_ascii=True, allow_nan=False)
+    return 'RIHS01_' + hashlib.sha256(text.encode('utf-8')).hexdigest()
+
+
 @pytest.mark.parametrize('msgtype', LOOP_TYPES)
 def test_every_loop_type_has_its_installed_type_hash(msgtype):
-    assert type_hash(msgtype).startswith('RIHS01_') and len(type_hash(msgtype)) == 71
+    assert type_hash(msgtype) == rihs01(msgtype)
+    assert len(type_hash(msgtype)) == 71
 
 
 def test_dependencies_of_msg_text_skip_primitives_and_qualify_local_names():
