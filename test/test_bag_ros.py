@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import os
 import signal
+import struct
 import subprocess
 import sys
 import threading
@@ -16,6 +17,7 @@ import zlib
 from pathlib import Path
 
 import pytest
+from mcap.exceptions import EndOfFile
 from mcap.reader import make_reader
 from mcap.stream_reader import StreamReader
 
@@ -387,14 +389,15 @@ def test_max_messages_stops_the_recorder_by_itself(tmp_path, procs):
 # --- killed, then recover ----------------------------------------------------------------
 
 def messages_before_the_break(path: Path) -> int:
-    """Independently of recover: the messages mcap's stream reader gets before failing."""
+    """Independently of recover: the messages mcap's stream reader gets before the file
+    breaks off. A file cut anywhere ends in mcap's EndOfFile or, inside a record's fixed
+    fields, struct.error (every cut of a small chunked file, tried: nothing else); a CRC
+    error, a bad magic or a clean end would mean something else is wrong and fails."""
     n = 0
-    try:
+    with pytest.raises((EndOfFile, struct.error)):
         with open(path, 'rb') as f:
             for record in StreamReader(f, validate_crcs=True).records:
                 n += type(record).__name__ == 'Message'
-    except Exception:   # the cut-off tail
-        pass
     return n
 
 
