@@ -68,6 +68,10 @@ def solved(name, dt=1e-3):
 
 def closed_form(name, t):
     system, motion, params = MOTIONS[name]
+    return closed_form_of(motion, system, t, params)
+
+
+def closed_form_of(motion, system, t, params=()):
     return ORACLE[system](motion, t, dict(params))
 
 
@@ -263,13 +267,32 @@ def test_a_vertical_drop_from_t0_is_refused_as_a_slack_rope():
     assert result.t_fail == pytest.approx(expected, abs=1e-9)
 
 
-@pytest.mark.xfail(reason="with a horizontal acceleration the rope turns horizontal and its "
-                   "length grows without bound as z'' -> -g (l = -z |w| / w_z); Newton fails "
-                   "there ('failed', 'Newton did not converge') before the tension can change "
-                   "sign, so the reason given is not the slack rope")
+SIDEWAYS_DROP = RestToRest([0.0, 0.0, -2.0], [3.0, 1.0, -10.0], 0.0, 1.2)
+
+
+def test_a_fast_drop_with_a_sideways_move_fails_as_documented_before_the_rope_goes_slack():
+    """doc/cranes.md, limits of the margins: as z'' -> -g the rope turns horizontal and
+    l = -z |w| / w_z grows without bound; Newton fails ('failed', 'Newton did not
+    converge', with the time) just before the tension could change sign."""
+    motion, dt = SIDEWAYS_DROP, 1e-3
+    result = solve(problem('overhead_crane'), motion, Options(dt=dt))
+    grid = dt * np.arange(1, 1200)
+    w_z = motion.derivative(grid, 2)[:, 2] + G
+    slack = first_grid_time(grid, w_z <= 0.0)           # 0.130 s
+    assert result.status == 'failed'
+    assert re.fullmatch(r'failed at t=0\.1\d+ s: Newton did not converge', result.message)
+    # measured t_fail = 0.123 s, 7 steps before; l there 5.5 m and growing (2.2 m at 0.1 s)
+    assert slack - 0.02 <= result.t_fail < slack
+    exact = closed_form_of(SIDEWAYS_DROP, 'overhead_crane', result.t)
+    assert np.max(np.abs(result.q - exact.q)) <= 1e-8      # measured 6.9e-11
+    assert result.q[-1, 2] > 5.0
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="the documented limit above: the reason given is Newton's failure, "
+                   "not the slack rope")
 def test_a_fast_drop_with_a_sideways_move_is_refused_as_a_slack_rope():
-    motion = RestToRest([0.0, 0.0, -2.0], [3.0, 1.0, -10.0], 0.0, 1.2)
-    result = solve(problem('overhead_crane'), motion, Options(dt=1e-3))
+    result = solve(problem('overhead_crane'), SIDEWAYS_DROP, Options(dt=1e-3))
     assert result.status == 'infeasible' and 'slack rope' in result.message
 
 

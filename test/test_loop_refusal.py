@@ -16,8 +16,10 @@ BAD = [
      "point 0: positions of 'x' is nan"),
     (['goal', 'overhead_crane', '--no-check', '--to', '1', '2'],
      'point 0: 2 positions for 3 joint names'),
-    (['goal', 'overhead_crane', '--to', '1', '0', '-6', '--duration', '1.5'],
-     'the solver cannot follow it: (infeasible|failed) at t='),
+    # straight down from where the crane holds (0, 0, -1), faster than g: the margin
+    (['goal', 'overhead_crane', '--to', '0', '0', '-6', '--duration', '1.5'],
+     r'the solver cannot follow it: infeasible at t=\S+ s: slack rope: the rope tension is '
+     r'not positive'),
 ]
 
 

@@ -198,16 +198,22 @@ def test_a_stamped_goal_starts_at_its_stamp_and_a_late_one_now():
     assert rep.t_splice == pytest.approx(1.01) and 'spliced at now' in rep.note
 
 
-def test_an_infeasible_goal_is_refused_and_the_plan_is_kept():
+@pytest.mark.parametrize('t_now, reason', [
+    # at rest (the first goal is over): a vertical drop faster than g, refused by the
+    # margin; the goal starts at t_now + splice_lead
+    (5.0, r'infeasible at t=5\.\d+ s: slack rope: the rope tension is not positive'),
+    # while the payload still moves sideways: the documented limit of the slack-rope margin
+    # (doc/cranes.md): the rope turns horizontal and Newton fails just before
+    (1.0, r'failed at t=1\.\d+ s: Newton did not converge$'),
+], ids=['from_rest', 'in_motion'])
+def test_an_infeasible_goal_is_refused_and_the_plan_is_kept(t_now, reason):
     p = problem('overhead_crane')
     pl = Planner(p, PlannerConfig(), t_now=0.0)
     pl.submit(to(p.model, [1.0, 0.0, -2.0], 4.0, start=0.2), 0.0)
     rows = pl._rows.copy()
     plan = pl.plan
-    # a drop faster than g: the rope would go slack (the solver reports the margin, or
-    # Newton fails where the tension, which holds the rope angles, reaches 0)
-    with pytest.raises(GoalError, match=r'cannot follow it: (infeasible|failed) at t=1\.\d+ s'):
-        pl.submit(to(p.model, [1.0, 0.0, -6.0], 1.5), 1.0)
+    with pytest.raises(GoalError, match=r'cannot follow it: ' + reason):
+        pl.submit(to(p.model, [1.0, 0.0, -6.0], 1.5), t_now)
     assert pl.plan is plan and np.array_equal(pl._rows, rows)
     assert pl.counters.goals_refused == 1 and 'goal refused' in pl.last_error
 

@@ -165,7 +165,9 @@ def test_a_restarted_plant_picks_up_the_plan_and_tracks_it(run):
 def test_a_drop_faster_than_gravity_is_refused_and_the_hoist_carried_out(run):
     t = run['t']
     assert run['drop_rc'] == 1, run['logs']['drop']
-    assert re.search(r'refused: the solver cannot follow it: (infeasible|failed) at t=',
+    # straight down (the hoist's x, y), so the slack-rope margin refuses it
+    assert re.search(r'refused: the solver cannot follow it: infeasible at t=\S+ s: slack '
+                     r'rope: the rope tension is not positive',
                      run['logs']['drop']), run['logs']['drop']
     _, _, last = run['bag']['/predicted_state'][-1]
     planned = run['problem'].Phi(np.asarray(last.position))
