@@ -346,6 +346,7 @@ def closed_loop(name: str, links, plant_params: dict, offset, target, T: float, 
 
 
 @pytest.mark.parametrize('name, links, params, offset, target, T, bound', [
+    # measured RMS after 2 s: 1.61e-3 m, 1.04e-2 rad, 1.59e-2 rad, 3.92e-3 m
     ('two_mass', None, {'m2': 1.1}, [0.1], [1.0], 3.0, 0.005),
     ('elastic_arm', 2, {'m': [1.1, 1.1]}, [0.1, 0.0], [0.8, -0.5], 3.0, 0.02),
     ('elastic_arm', 1, {'MgL': 11.0}, [0.1], [1.0], 3.0, 0.03),
@@ -354,6 +355,23 @@ def closed_loop(name: str, links, plant_params: dict, offset, target, T: float, 
 def test_feedforward_plus_feedback_tracks_despite_mismatch_and_offset(
         name, links, params, offset, target, T, bound):
     t, err = closed_loop(name, links, params, offset, target, T, sim=T + 2.5)
+    rms = math.sqrt(np.mean(err[t >= 2.0] ** 2))
+    assert rms <= bound, rms
+
+
+@pytest.mark.parametrize('name, links, offset, target, T, bound', [
+    # measured RMS after 2 s with the exact plant: 2.9e-5 m, 1.1e-5 rad, 2.05e-4 rad; with
+    # the feedforward's change from its first row scaled to 80 % (tried, not kept):
+    # 3.0e-3 m, 5.0e-3 rad, 1.6e-2 rad, so feedback cannot hide a feedforward 20 % off.
+    # (The crane is left out: its 0.1 m offset swings out slowly, 3.5e-3 m at 100 %, 8.3e-3
+    # at 80 %, too close to tell apart.)
+    ('two_mass', None, [0.1], [1.0], 3.0, 1e-4),
+    ('elastic_arm', 2, [0.1, 0.0], [0.8, -0.5], 3.0, 3.5e-5),
+    ('elastic_arm', 1, [0.1], [1.0], 3.0, 6e-4),
+])
+def test_with_the_exact_plant_the_feedforward_does_the_tracking(name, links, offset, target, T,
+                                                                bound):
+    t, err = closed_loop(name, links, {}, offset, target, T, sim=T + 2.5)
     rms = math.sqrt(np.mean(err[t >= 2.0] ** 2))
     assert rms <= bound, rms
 
