@@ -1,6 +1,8 @@
 """two_mass and elastic_arm in the loop over DDS: feedforward + plant processes, simulated
 time (lockstep), the plant with a +10 % parameter error and an initial output offset."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -10,12 +12,20 @@ from loop_support import all_finite, loop_run, rms_after
 pytestmark = pytest.mark.ros
 
 
-@pytest.mark.parametrize('system, links, bound', [
-    ('two_mass', None, 0.005),          # m
-    ('elastic_arm', 2, 0.02),           # rad
+@pytest.mark.parametrize('system, links, exact_plant, bound', [
+    ('two_mass', None, False, 0.005),          # m, measured 1.61e-3
+    ('elastic_arm', 2, False, 0.02),           # rad, measured 1.04e-2
+    # the plant without the mismatch: the feedforward does the tracking, measured 1.43e-5 m;
+    # with the feedforward scaled to 80 % in the plant (tried, not kept) 3.05e-3 m, where
+    # the mismatch case above still passes (4.65e-3 m)
+    ('two_mass', None, True, 4.5e-5),
 ])
-def test_the_plant_tracks_the_goal_despite_mismatch_and_offset(tmp_path, system, links, bound):
-    res, run, model, problem = loop_run(scenario(system, links), tmp_path)
+def test_the_plant_tracks_the_goal_despite_mismatch_and_offset(tmp_path, system, links,
+                                                              exact_plant, bound):
+    sc = scenario(system, links)
+    if exact_plant:
+        sc = dataclasses.replace(sc, plant_params={})
+    res, run, model, problem = loop_run(sc, tmp_path)
     rms = rms_after(problem, run, 2.0)
     print(f'{system}: RMS after 2 s {rms:.4g}, wall {res.wall:.1f} s, cpu {res.cpu}')
     assert rms <= bound
