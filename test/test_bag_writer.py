@@ -189,14 +189,18 @@ def test_flushed_messages_are_on_disk_while_the_writer_is_still_open(tmp_path):
 
 
 def test_a_chunk_older_than_the_flush_period_is_written_out(tmp_path):
-    writer = BagWriter(tmp_path / 'a.mcap', options=WriterOptions(flush_period=0.05))
+    """On the writer's own clock argument, not a sleep: the period is an hour, so nothing
+    flushes by itself however slow the machine, and ``now`` is an hour on or not."""
+    import time
+    before = time.monotonic()
+    writer = BagWriter(tmp_path / 'a.mcap', options=WriterOptions(flush_period=3600.0))
     cid = writer.add_topic(Topic('/control', JOINT_STATE))
     writer.write(cid, joint_state(0), T0)
-    assert not writer.maybe_flush()
-    import time
-    time.sleep(0.06)
-    assert writer.maybe_flush()
-    assert writer.message_count == 1
+    assert writer.pending_count == 1
+    assert not writer.maybe_flush(now=before + 3599.0)      # younger than the period
+    assert writer.pending_count == 1 and writer.message_count == 0
+    assert writer.maybe_flush(now=time.monotonic() + 3600.0)
+    assert writer.pending_count == 0 and writer.message_count == 1
     writer.close()
 
 

@@ -128,7 +128,9 @@ def test_with_the_default_discovery_the_hosts_do_not_see_each_other(link, tmp_pa
         loop.start('plant_b', PLANT)
         assert loop.wait_for_log('plant_a', FIRST, PROBE_WAIT), loop.tail('plant_a')
         t_local = time.monotonic() - loop.procs['plant_a'].started
-        time.sleep(APART_WAIT)
+        # the positive signal first (A got control), then B is given three times as long
+        # as A needed (at least APART_WAIT), so a merely slow discovery is not "apart"
+        time.sleep(max(APART_WAIT, 3.0 * t_local))
         log_b = loop.tail('plant_b', 200)
         apart = time.monotonic() - loop.procs['plant_b'].started
     print(f'\nLOCALHOST: the plant on A had control {t_local:.1f} s after its start, the plant '

@@ -180,16 +180,26 @@ def test_ragged_points_are_refused_with_the_point(problem):
         msgs.goal_from_msg(goal, AXIS)
 
 
-def test_a_goal_of_100000_points_is_taken_in_seconds(problem):
-    t = np.linspace(0.0, 10.0, 100_000)
+def take(problem, points):
+    """(seconds, planner, report): a goal of ``points`` samples of one 10 s motion, from the
+    message to the checked plan."""
+    t = np.linspace(0.0, 10.0, points)
     y = 0.2 * np.sin(t)[:, None]
     planner = Planner(problem, PlannerConfig(dt=0.001, horizon=1.0), t_now=0.0)
     tic = time.perf_counter()
-    msg = msgs.goal_msg(['s'], t, y)
-    report = planner.submit(msgs.goal_from_msg(msg, AXIS), 0.0)
-    elapsed = time.perf_counter() - tic
-    print(f'100000 points: taken in {elapsed:.2f} s, {report.check.steps} steps checked')
-    assert elapsed < 30.0
+    report = planner.submit(msgs.goal_from_msg(msgs.goal_msg(['s'], t, y), AXIS), 0.0)
+    return time.perf_counter() - tic, planner, report
+
+
+def test_a_goal_of_100000_points_is_taken_in_time_linear_in_its_points(problem):
+    """Against a baseline of the same run (the same motion in 10000 points, the median of
+    three): measured 2.0-2.2 s against 0.16 s, 12.6-13.6x for 10x the points (and 11-13 s
+    on a loaded machine, where the baseline slows down alike); bound 40x."""
+    baseline = float(np.median([take(problem, 10_000)[0] for _ in range(3)]))
+    elapsed, planner, report = take(problem, 100_000)
+    print(f'100000 points: taken in {elapsed:.2f} s, 10000 in {baseline:.3f} s, '
+          f'{report.check.steps} steps checked')
+    assert elapsed <= 40 * baseline
     assert all_finite(planner) and planner.counters.goals_accepted == 1
 
 
