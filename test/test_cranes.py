@@ -13,6 +13,7 @@ from scipy.interpolate import CubicSpline
 
 from conftest import VENV_BIN
 from helpers import Sinusoid, fitted_order, rel_max_error
+import crane_energies
 import flat_cranes
 from ul_inverse.core.analysis import analyze_states
 from ul_inverse.core.models import get_model
@@ -136,29 +137,29 @@ def test_newton_needs_at_most_three_iterations_a_step(name):
     assert result.counters.newton_iterations <= 2.5 * result.counters.steps
 
 
-def forward_simulate(prob, result, duration):
-    """Integrate q' = v, M v' = Q (the model's forward dynamics) from the solution's first
-    state, with u_d interpolated; return the times and the payload positions."""
+def forward_simulate(system, params, result, duration):
+    """Integrate q' = v, M v' = Q from the solution's first state with u_d interpolated, on
+    the cranes' energies transcribed in crane_energies.py (no code shared with the model);
+    return the times and the payload positions."""
+    crane = crane_energies.Crane(system, dict(params))
     u_of_t = CubicSpline(result.t, result.u)
-    forward = prob.sym.f_forward
 
     def rhs(t, x):
-        qd, vd = forward(x[:5], x[5:], u_of_t(t), prob.p)
-        return np.concatenate([np.asarray(qd).ravel(), np.asarray(vd).ravel()])
+        return np.concatenate([x[5:], crane.accel(x[:5], x[5:], u_of_t(t))])
 
     t_end = result.t[0] + duration
     sol = solve_ivp(rhs, (result.t[0], t_end), np.concatenate([result.q[0], result.v[0]]),
-                    method='DOP853', rtol=1e-10, atol=1e-10, dense_output=True)
+                    method='DOP853', rtol=1e-8, atol=1e-8, dense_output=True)
     assert sol.success, sol.message
     t = np.linspace(result.t[0], t_end, 301)
-    return t, np.array([prob.Phi(sol.sol(ti)[:5]) for ti in t])
+    return t, np.array([crane.payload(sol.sol(ti)[:5]) for ti in t])
 
 
 @pytest.mark.parametrize('name', ['overhead_hoisting_rest_to_rest', 'overhead_swinging_in_motion',
                                   'rotary_lowering_light_jib', 'rotary_lowering_from_motion'])
 def test_the_computed_inputs_drive_the_payload_along_the_path_within_2_mm(name):
     system, motion, params = MOTIONS[name]
-    t, y = forward_simulate(problem(system, params), solved(name), 3.0)
+    t, y = forward_simulate(system, params, solved(name), 3.0)
     # measured 0.67-0.74 mm for the four motions (backward Euler's O(dt) inputs, dt = 1 ms)
     assert np.max(np.abs(y - motion.derivative(t, 0))) <= 2e-3
 
@@ -173,6 +174,24 @@ def test_the_multiplier_form_gives_the_projection_form_solution(system):
     assert a.success and b.success
     assert np.max(np.abs(a.q - b.q)) <= 1e-10
     assert np.all(rel_max_error(a.u, b.u) <= 1e-6)
+
+
+@pytest.mark.parametrize('system', ['overhead_crane', 'rotary_crane'])
+def test_the_model_is_the_energies_of_the_document(system):
+    """M and M^-1 Q against crane_energies.py (T, V from doc/models.md, Lagrange's
+    equations formed numerically) at random states and non-default parameters; measured
+    1e-9 relative (the central differences there)."""
+    params = dict(HEAVY_OVERHEAD if system == 'overhead_crane' else LIGHT_ROTARY)
+    pr, crane = problem(system, tuple(params.items())), crane_energies.Crane(system, params)
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        q = np.r_[rng.normal(), 2 + 3 * rng.random(), 1 + 4 * rng.random(),
+                  0.4 * rng.normal(size=2)]
+        v, u = rng.normal(size=5), 300 * rng.normal(size=3)
+        M = pr.M(q)
+        np.testing.assert_allclose(M, crane.mass_matrix(q), rtol=0, atol=1e-10 * np.abs(M).max())
+        a = pr.accel(q, v, u)
+        np.testing.assert_allclose(a, crane.accel(q, v, u), rtol=0, atol=1e-7 * np.abs(a).max())
 
 
 # --- the consistent start ----------------------------------------------------------------
