@@ -483,20 +483,32 @@ def test_replay_topics_plays_only_those(tmp_path, procs):
     assert got['/joint_states'] == []
 
 
-def test_replay_rate_scales_the_timing(tmp_path, procs):
-    env = ros_env('rate')
-    made_bag(tmp_path / 'one.mcap', topics=('/control',), n=41, spacing_ns=25_000_000)
-    sub = start_subscriber(procs, tmp_path, env,
+def replay_span(procs, tmp_path, env, bag, rate) -> float:
+    """Seconds between the first and the last of the bag's 41 messages as received."""
+    out = tmp_path / f'received-{rate}.json'
+    sub = start_subscriber(procs, tmp_path, env, out=str(out),
                            topics=[['/control', 'sensor_msgs/msg/JointState']],
                            expect={'/control': 41}, timeout=20)
-    play = Proc([UL, 'replay', str(tmp_path / 'one.mcap'), '--rate', '4',
-                 '--wait-for-subscribers', '15'], env, tmp_path)
+    play = Proc([UL, 'replay', str(bag), '--rate', str(rate), '--wait-for-subscribers', '15'],
+                env, tmp_path)
     procs.append(play)
     assert play.wait(30) == 0, play.err
     assert sub.wait(30) == 0
-    times = json.loads((tmp_path / 'received.json').read_text())['times']['/control']
+    times = json.loads(out.read_text())['times']['/control']
     assert len(times) == 41
-    assert 0.1 < times[-1] - times[0] < 0.75         # 1 s of bag at rate 4: 0.25 s
+    return times[-1] - times[0]
+
+
+def test_replay_rate_scales_the_timing(tmp_path, procs):
+    """1 s of bag at rate 4 against the same bag at rate 1 in the same run (not against
+    the clock alone): the span scales by 1/4."""
+    env = ros_env('rate')
+    made_bag(tmp_path / 'one.mcap', topics=('/control',), n=41, spacing_ns=25_000_000)
+    at_1 = replay_span(procs, tmp_path, env, tmp_path / 'one.mcap', 1)
+    at_4 = replay_span(procs, tmp_path, env, tmp_path / 'one.mcap', 4)
+    print(f'replay of 1 s of bag: {at_1:.3f} s at rate 1, {at_4:.3f} s at rate 4')
+    assert at_1 >= 0.95                              # the bag's own timing is kept
+    assert 0.15 <= at_4 / at_1 <= 0.45, (at_1, at_4)
 
 
 def test_replay_clock_publishes_the_bag_time(tmp_path, procs):
