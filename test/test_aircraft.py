@@ -169,7 +169,36 @@ def test_plant_with_control_surface_forces_is_orthogonal_with_unstable_internal_
     assert (s.p, s.realization) == (4, 'orthogonal')
     assert s.internal['free_coordinates'] == ['theta', 'psi']
     assert s.internal['dimension'] == 4 and not s.internal['bounded']
-    assert s.internal['real_part_range'][1] == pytest.approx(11.9, abs=1.0)
+    # the independent zero dynamics (below) linearized at the trim: eigenvalues 11.880470,
+    # -11.897130, 3.30, -4.08; the analysis along the solved second: [-11.897130, 11.880470]
+    alpha, _, _ = independent_trim(1)
+    ev = np.linalg.eigvals(jacobian(zero_dynamics, np.array([alpha, 0.0, 0.0, 0.0])))
+    assert s.internal['real_part_range'][1] == pytest.approx(max(ev.real), rel=1e-6)
+    assert s.internal['real_part_range'][0] == pytest.approx(min(ev.real), rel=1e-6)
+
+
+def zero_dynamics(z, V=V0):
+    """The plant variant (control_forces 1) held on level flight north at V, bank 0:
+    (theta', psi', theta'', psi'') from z = (theta, psi, theta', psi'). The body velocity
+    R^T [V, 0, 0] and the rates w = E^-1 [0, theta', psi'] are fixed by the path, so
+    v_b' = -w x v_b and w' = E^-1 [0, theta'', psi''] + (E^-1)' [0, theta', psi']; the six
+    rows of ``airframe`` are affine in (u, theta'', psi''): solved."""
+    th, ps, thd, psd = z
+    R = elementary('z', ps) @ elementary('y', th)
+    vb = R.T @ np.array([V, 0.0, 0.0])
+    w = np.array([-math.sin(th) * psd, thd, math.cos(th) * psd])
+    x = np.r_[0.0, 0.0, -1000.0, 0.0, th, ps, vb, w]
+    f0 = airframe(x, np.zeros(4), 1)[6:]
+    A = np.column_stack([airframe(x, e, 1)[6:] - f0 for e in np.eye(4)])
+    w_th = np.r_[0.0, 0.0, 0.0, 0.0, 1.0, 0.0]                    # d w' / d theta''
+    w_ps = np.r_[0.0, 0.0, 0.0, -math.sin(th), 0.0, math.cos(th)]  # d w' / d psi''
+    rest = np.r_[-cross(w, vb), -math.cos(th) * thd * psd, 0.0, -math.sin(th) * thd * psd]
+    sol = np.linalg.solve(np.column_stack([A, -w_th, -w_ps]), rest - f0)
+    return np.array([thd, psd, sol[4], sol[5]])
+
+
+def jacobian(f, z, h=1e-7):
+    return np.column_stack([(f(z + h * e) - f(z - h * e)) / (2 * h) for e in np.eye(len(z))])
 
 
 # --- trim ---------------------------------------------------------------------------------
