@@ -237,3 +237,16 @@ def test_a_goal_of_dense_points_gives_the_controls_of_the_few_points_it_samples(
     a, b = planned_inputs(sparse), planned_inputs(dense)
     peak = np.max(np.abs(a), axis=0)
     assert np.max(np.abs(a - b) / peak) <= FLOOR
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
+    "dense positions alone from a start in motion (doc/sampled_motions.md: 'a start in "
+    "motion can fail'): measured on 0.5 sin t at 1 kHz over 1 s, the 4th derivative is "
+    "off by up to 1.7e2 (its peak 0.5) a few samples inside the ends (t = 0.05 s, 0.99 s), "
+    "while the one-sided end estimates themselves are within 7e-6: the first guesses of "
+    "the smoothing (repeated np.gradient, off by 5e4 there) are not corrected fully"))
+def test_positions_only_1_ms_apart_from_motion_give_the_4th_derivative():
+    t = 1e-3 * np.arange(1001)
+    traj = Sampled(t, 0.5 * np.sin(t))
+    tt = np.linspace(0.0, 1.0, 2001)
+    assert np.max(np.abs(traj.derivative(tt, 4)[:, 0] - 0.5 * np.sin(tt))) <= 1e-3
