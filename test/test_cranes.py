@@ -13,6 +13,7 @@ from scipy.interpolate import CubicSpline
 
 from conftest import VENV_BIN
 from helpers import Sinusoid, fitted_order, rel_max_error
+import crane_energies
 import flat_cranes
 from ul_inverse.core.analysis import analyze_states
 from ul_inverse.core.models import get_model
@@ -68,6 +69,10 @@ def solved(name, dt=1e-3):
 
 def closed_form(name, t):
     system, motion, params = MOTIONS[name]
+    return closed_form_of(motion, system, t, params)
+
+
+def closed_form_of(motion, system, t, params=()):
     return ORACLE[system](motion, t, dict(params))
 
 
@@ -87,10 +92,26 @@ def test_the_coordinates_are_the_closed_form_to_newton_accuracy(name):
     assert np.max(np.abs(result.q - closed_form(name, result.t).q)) <= 1e-8
 
 
+# max |u - exact| / max |exact| of [F1 or Mb, F2 or F, Mw] at 1 ms (backward Euler), as
+# measured; the bound is 3x. Mw is exact to ~1e-6 of its size, so a drum inertia dropped
+# (J_w l''/rho, ~0.5 % of Mw) or any payload-mass error shows there.
+MEASURED_U_ERROR = {
+    'overhead_hoisting_rest_to_rest': (3.8e-3, 5.1e-4, 1.6e-6),
+    'overhead_lowering_heavy_payload': (8.2e-3, 1.3e-3, 5.3e-6),
+    'overhead_swinging_in_motion': (4.4e-4, 6.2e-5, 5.4e-7),
+    'overhead_hoisting_from_motion': (4.8e-3, 6.9e-4, 7.2e-7),
+    'rotary_hoisting_rest_to_rest': (1.7e-3, 4.5e-4, 1.6e-6),
+    'rotary_lowering_light_jib': (1.5e-3, 5.9e-4, 2.3e-6),
+    'rotary_slewing_in_motion': (1.3e-4, 6.8e-5, 1.1e-7),
+    'rotary_lowering_from_motion': (6.7e-3, 5.7e-4, 7.0e-6),
+}
+
+
 @pytest.mark.parametrize('name', MOTIONS)
-def test_the_inputs_are_within_3_percent_of_the_closed_form_at_1_ms(name):
+def test_the_inputs_are_within_3x_the_measured_error_of_the_closed_form_at_1_ms(name):
     result = solved(name)
-    assert np.all(rel_max_error(result.u, closed_form(name, result.t).u) <= 0.03)
+    error = rel_max_error(result.u, closed_form(name, result.t).u)
+    assert np.all(error <= 3 * np.array(MEASURED_U_ERROR[name])), error
 
 
 @pytest.mark.parametrize('name', MOTIONS)
@@ -116,30 +137,31 @@ def test_newton_needs_at_most_three_iterations_a_step(name):
     assert result.counters.newton_iterations <= 2.5 * result.counters.steps
 
 
-def forward_simulate(prob, result, duration):
-    """Integrate q' = v, M v' = Q (the model's forward dynamics) from the solution's first
-    state, with u_d interpolated; return the times and the payload positions."""
+def forward_simulate(system, params, result, duration):
+    """Integrate q' = v, M v' = Q from the solution's first state with u_d interpolated, on
+    the cranes' energies transcribed in crane_energies.py (no code shared with the model);
+    return the times and the payload positions."""
+    crane = crane_energies.Crane(system, dict(params))
     u_of_t = CubicSpline(result.t, result.u)
-    forward = prob.sym.f_forward
 
     def rhs(t, x):
-        qd, vd = forward(x[:5], x[5:], u_of_t(t), prob.p)
-        return np.concatenate([np.asarray(qd).ravel(), np.asarray(vd).ravel()])
+        return np.concatenate([x[5:], crane.accel(x[:5], x[5:], u_of_t(t))])
 
     t_end = result.t[0] + duration
     sol = solve_ivp(rhs, (result.t[0], t_end), np.concatenate([result.q[0], result.v[0]]),
-                    method='DOP853', rtol=1e-10, atol=1e-10, dense_output=True)
+                    method='DOP853', rtol=1e-8, atol=1e-8, dense_output=True)
     assert sol.success, sol.message
     t = np.linspace(result.t[0], t_end, 301)
-    return t, np.array([prob.Phi(sol.sol(ti)[:5]) for ti in t])
+    return t, np.array([crane.payload(sol.sol(ti)[:5]) for ti in t])
 
 
 @pytest.mark.parametrize('name', ['overhead_hoisting_rest_to_rest', 'overhead_swinging_in_motion',
                                   'rotary_lowering_light_jib', 'rotary_lowering_from_motion'])
-def test_the_computed_inputs_drive_the_payload_along_the_path_within_5_mm(name):
+def test_the_computed_inputs_drive_the_payload_along_the_path_within_2_mm(name):
     system, motion, params = MOTIONS[name]
-    t, y = forward_simulate(problem(system, params), solved(name), 3.0)
-    assert np.max(np.abs(y - motion.derivative(t, 0))) <= 5e-3
+    t, y = forward_simulate(system, params, solved(name), 3.0)
+    # measured 0.67-0.74 mm for the four motions (backward Euler's O(dt) inputs, dt = 1 ms)
+    assert np.max(np.abs(y - motion.derivative(t, 0))) <= 2e-3
 
 
 @pytest.mark.parametrize('system', ['overhead_crane', 'rotary_crane'])
@@ -152,6 +174,24 @@ def test_the_multiplier_form_gives_the_projection_form_solution(system):
     assert a.success and b.success
     assert np.max(np.abs(a.q - b.q)) <= 1e-10
     assert np.all(rel_max_error(a.u, b.u) <= 1e-6)
+
+
+@pytest.mark.parametrize('system', ['overhead_crane', 'rotary_crane'])
+def test_the_model_is_the_energies_of_the_document(system):
+    """M and M^-1 Q against crane_energies.py (T, V from doc/models.md, Lagrange's
+    equations formed numerically) at random states and non-default parameters; measured
+    1e-9 relative (the central differences there)."""
+    params = dict(HEAVY_OVERHEAD if system == 'overhead_crane' else LIGHT_ROTARY)
+    pr, crane = problem(system, tuple(params.items())), crane_energies.Crane(system, params)
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        q = np.r_[rng.normal(), 2 + 3 * rng.random(), 1 + 4 * rng.random(),
+                  0.4 * rng.normal(size=2)]
+        v, u = rng.normal(size=5), 300 * rng.normal(size=3)
+        M = pr.M(q)
+        np.testing.assert_allclose(M, crane.mass_matrix(q), rtol=0, atol=1e-10 * np.abs(M).max())
+        a = pr.accel(q, v, u)
+        np.testing.assert_allclose(a, crane.accel(q, v, u), rtol=0, atol=1e-7 * np.abs(a).max())
 
 
 # --- the consistent start ----------------------------------------------------------------
@@ -246,13 +286,32 @@ def test_a_vertical_drop_from_t0_is_refused_as_a_slack_rope():
     assert result.t_fail == pytest.approx(expected, abs=1e-9)
 
 
-@pytest.mark.xfail(reason="with a horizontal acceleration the rope turns horizontal and its "
-                   "length grows without bound as z'' -> -g (l = -z |w| / w_z); Newton fails "
-                   "there ('failed', 'Newton did not converge') before the tension can change "
-                   "sign, so the reason given is not the slack rope")
+SIDEWAYS_DROP = RestToRest([0.0, 0.0, -2.0], [3.0, 1.0, -10.0], 0.0, 1.2)
+
+
+def test_a_fast_drop_with_a_sideways_move_fails_as_documented_before_the_rope_goes_slack():
+    """doc/cranes.md, limits of the margins: as z'' -> -g the rope turns horizontal and
+    l = -z |w| / w_z grows without bound; Newton fails ('failed', 'Newton did not
+    converge', with the time) just before the tension could change sign."""
+    motion, dt = SIDEWAYS_DROP, 1e-3
+    result = solve(problem('overhead_crane'), motion, Options(dt=dt))
+    grid = dt * np.arange(1, 1200)
+    w_z = motion.derivative(grid, 2)[:, 2] + G
+    slack = first_grid_time(grid, w_z <= 0.0)           # 0.130 s
+    assert result.status == 'failed'
+    assert re.fullmatch(r'failed at t=0\.1\d+ s: Newton did not converge', result.message)
+    # measured t_fail = 0.123 s, 7 steps before; l there 5.5 m and growing (2.2 m at 0.1 s)
+    assert slack - 0.02 <= result.t_fail < slack
+    exact = closed_form_of(SIDEWAYS_DROP, 'overhead_crane', result.t)
+    assert np.max(np.abs(result.q - exact.q)) <= 1e-8      # measured 6.9e-11
+    assert result.q[-1, 2] > 5.0
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="the documented limit above: the reason given is Newton's failure, "
+                   "not the slack rope")
 def test_a_fast_drop_with_a_sideways_move_is_refused_as_a_slack_rope():
-    motion = RestToRest([0.0, 0.0, -2.0], [3.0, 1.0, -10.0], 0.0, 1.2)
-    result = solve(problem('overhead_crane'), motion, Options(dt=1e-3))
+    result = solve(problem('overhead_crane'), SIDEWAYS_DROP, Options(dt=1e-3))
     assert result.status == 'infeasible' and 'slack rope' in result.message
 
 

@@ -24,15 +24,22 @@ def one_link(params):
     return Problem(get_model('elastic_arm', {'links': 1}), params)
 
 
-@pytest.mark.parametrize('params', [ONE, ONE_STIFF], ids=['benchmark', 'stiff'])
+# max |tau1 - exact| / max |exact| at 1 ms (backward Euler), as measured; the bound is 3x
+MEASURED_TAU_ERROR = {
+    ('rest_to_rest', 'benchmark'): 1.2e-3, ('in_motion', 'benchmark'): 7.8e-4,
+    ('from_hanging_offset', 'benchmark'): 3.7e-3, ('rest_to_rest', 'stiff'): 6.3e-4,
+    ('in_motion', 'stiff'): 4.0e-4, ('from_hanging_offset', 'stiff'): 2.1e-3}
+
+
+@pytest.mark.parametrize('params', ['benchmark', 'stiff'])
 @pytest.mark.parametrize('name', MOTIONS)
 def test_one_link_matches_the_closed_form(name, params):
-    motion = MOTIONS[name]
-    result = solve(one_link(params), motion, Options(dt=1e-3, method='euler'))
+    motion, values = MOTIONS[name], dict(benchmark=ONE, stiff=ONE_STIFF)[params]
+    result = solve(one_link(values), motion, Options(dt=1e-3, method='euler'))
     assert result.success, result.message
-    q, v, u = flat.elastic_arm_1(derivs(motion, result.t)[..., 0], **params)
-    assert np.max(np.abs(result.q - q)) <= 1e-9
-    assert rel_max_error(result.u, u)[0] <= 0.01
+    q, v, u = flat.elastic_arm_1(derivs(motion, result.t)[..., 0], **values)
+    assert np.max(np.abs(result.q - q)) <= 1e-9          # measured 2.2e-16
+    assert rel_max_error(result.u, u)[0] <= 3 * MEASURED_TAU_ERROR[name, params]
 
 
 @pytest.mark.parametrize('name', ['rest_to_rest', 'in_motion'])
@@ -77,6 +84,28 @@ def test_two_links_follow_when_the_inputs_drive_a_forward_simulation(motion):
     sim = forward_simulate(problem, result, 3.0)
     assert sim.success
     assert np.max(np.abs(sim.y[:2].T - motion.derivative(sim.t, 0))) <= 1e-3
+
+
+# max |tau - exact| / max |exact| per input at 1 ms against the closed form, as measured
+MEASURED_TWO_LINK = {('rest_to_rest', 'euler'): (6.8e-5, 6.4e-4),
+                     ('rest_to_rest', 'bdf4'): (1.2e-9, 1.9e-8),
+                     ('in_motion', 'euler'): (1.6e-5, 1.1e-4),
+                     ('in_motion', 'bdf4'): (5.0e-10, 1.1e-9)}
+
+
+@pytest.mark.parametrize('method', ['euler', 'bdf4'])
+@pytest.mark.parametrize('name', ['rest_to_rest', 'in_motion'])
+def test_two_links_match_the_closed_form_of_the_link_torques_and_springs(name, method):
+    """flat.elastic_arm_2: the textbook two-link torques, theta = q + tau_link / K."""
+    motion = {'rest_to_rest': RestToRest([HANGING, 0.0], [HANGING + 0.8, -0.6], 0.0, 2.0),
+              'in_motion': Sinusoid(c=[0.2, -0.3], b=[0.2, 0.1], a=[0.3, 0.4], w=[2.0, 2.5],
+                                    phi=[0.0, 1.0])}[name]
+    result = solve(Problem(get_model('elastic_arm')), motion, Options(dt=1e-3, method=method))
+    assert result.success, result.message
+    q, v, u = flat.elastic_arm_2(derivs(motion, result.t))
+    # theta: measured 8.0e-7 rad (euler, O(dt)), 2.4e-14 (bdf4)
+    assert np.max(np.abs(result.q - q)) <= {'euler': 2.5e-6, 'bdf4': 1e-12}[method]
+    assert np.all(rel_max_error(result.u, u) <= 3 * np.array(MEASURED_TWO_LINK[name, method]))
 
 
 def test_near_the_unstable_horizontal_the_higher_order_inputs_still_hold_the_links():

@@ -198,16 +198,22 @@ def test_a_stamped_goal_starts_at_its_stamp_and_a_late_one_now():
     assert rep.t_splice == pytest.approx(1.01) and 'spliced at now' in rep.note
 
 
-def test_an_infeasible_goal_is_refused_and_the_plan_is_kept():
+@pytest.mark.parametrize('t_now, reason', [
+    # at rest (the first goal is over): a vertical drop faster than g, refused by the
+    # margin; the goal starts at t_now + splice_lead
+    (5.0, r'infeasible at t=5\.\d+ s: slack rope: the rope tension is not positive'),
+    # while the payload still moves sideways: the documented limit of the slack-rope margin
+    # (doc/cranes.md): the rope turns horizontal and Newton fails just before
+    (1.0, r'failed at t=1\.\d+ s: Newton did not converge$'),
+], ids=['from_rest', 'in_motion'])
+def test_an_infeasible_goal_is_refused_and_the_plan_is_kept(t_now, reason):
     p = problem('overhead_crane')
     pl = Planner(p, PlannerConfig(), t_now=0.0)
     pl.submit(to(p.model, [1.0, 0.0, -2.0], 4.0, start=0.2), 0.0)
     rows = pl._rows.copy()
     plan = pl.plan
-    # a drop faster than g: the rope would go slack (the solver reports the margin, or
-    # Newton fails where the tension, which holds the rope angles, reaches 0)
-    with pytest.raises(GoalError, match=r'cannot follow it: (infeasible|failed) at t=1\.\d+ s'):
-        pl.submit(to(p.model, [1.0, 0.0, -6.0], 1.5), 1.0)
+    with pytest.raises(GoalError, match=r'cannot follow it: ' + reason):
+        pl.submit(to(p.model, [1.0, 0.0, -6.0], 1.5), t_now)
     assert pl.plan is plan and np.array_equal(pl._rows, rows)
     assert pl.counters.goals_refused == 1 and 'goal refused' in pl.last_error
 
@@ -340,6 +346,7 @@ def closed_loop(name: str, links, plant_params: dict, offset, target, T: float, 
 
 
 @pytest.mark.parametrize('name, links, params, offset, target, T, bound', [
+    # measured RMS after 2 s: 1.61e-3 m, 1.04e-2 rad, 1.59e-2 rad, 3.92e-3 m
     ('two_mass', None, {'m2': 1.1}, [0.1], [1.0], 3.0, 0.005),
     ('elastic_arm', 2, {'m': [1.1, 1.1]}, [0.1, 0.0], [0.8, -0.5], 3.0, 0.02),
     ('elastic_arm', 1, {'MgL': 11.0}, [0.1], [1.0], 3.0, 0.03),
@@ -348,6 +355,23 @@ def closed_loop(name: str, links, plant_params: dict, offset, target, T: float, 
 def test_feedforward_plus_feedback_tracks_despite_mismatch_and_offset(
         name, links, params, offset, target, T, bound):
     t, err = closed_loop(name, links, params, offset, target, T, sim=T + 2.5)
+    rms = math.sqrt(np.mean(err[t >= 2.0] ** 2))
+    assert rms <= bound, rms
+
+
+@pytest.mark.parametrize('name, links, offset, target, T, bound', [
+    # measured RMS after 2 s with the exact plant: 2.9e-5 m, 1.1e-5 rad, 2.05e-4 rad; with
+    # the feedforward's change from its first row scaled to 80 % (tried, not kept):
+    # 3.0e-3 m, 5.0e-3 rad, 1.6e-2 rad, so feedback cannot hide a feedforward 20 % off.
+    # (The crane is left out: its 0.1 m offset swings out slowly, 3.5e-3 m at 100 %, 8.3e-3
+    # at 80 %, too close to tell apart.)
+    ('two_mass', None, [0.1], [1.0], 3.0, 1e-4),
+    ('elastic_arm', 2, [0.1, 0.0], [0.8, -0.5], 3.0, 3.5e-5),
+    ('elastic_arm', 1, [0.1], [1.0], 3.0, 6e-4),
+])
+def test_with_the_exact_plant_the_feedforward_does_the_tracking(name, links, offset, target, T,
+                                                                bound):
+    t, err = closed_loop(name, links, {}, offset, target, T, sim=T + 2.5)
     rms = math.sqrt(np.mean(err[t >= 2.0] ** 2))
     assert rms <= bound, rms
 

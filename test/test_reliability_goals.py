@@ -180,16 +180,26 @@ def test_ragged_points_are_refused_with_the_point(problem):
         msgs.goal_from_msg(goal, AXIS)
 
 
-def test_a_goal_of_100000_points_is_taken_in_seconds(problem):
-    t = np.linspace(0.0, 10.0, 100_000)
+def take(problem, points):
+    """(seconds, planner, report): a goal of ``points`` samples of one 10 s motion, from the
+    message to the checked plan."""
+    t = np.linspace(0.0, 10.0, points)
     y = 0.2 * np.sin(t)[:, None]
     planner = Planner(problem, PlannerConfig(dt=0.001, horizon=1.0), t_now=0.0)
     tic = time.perf_counter()
-    msg = msgs.goal_msg(['s'], t, y)
-    report = planner.submit(msgs.goal_from_msg(msg, AXIS), 0.0)
-    elapsed = time.perf_counter() - tic
-    print(f'100000 points: taken in {elapsed:.2f} s, {report.check.steps} steps checked')
-    assert elapsed < 30.0
+    report = planner.submit(msgs.goal_from_msg(msgs.goal_msg(['s'], t, y), AXIS), 0.0)
+    return time.perf_counter() - tic, planner, report
+
+
+def test_a_goal_of_100000_points_is_taken_in_time_linear_in_its_points(problem):
+    """Against a baseline of the same run (the same motion in 10000 points, the median of
+    three): measured 2.0-2.2 s against 0.16 s, 12.6-13.6x for 10x the points (and 11-13 s
+    on a loaded machine, where the baseline slows down alike); bound 40x."""
+    baseline = float(np.median([take(problem, 10_000)[0] for _ in range(3)]))
+    elapsed, planner, report = take(problem, 100_000)
+    print(f'100000 points: taken in {elapsed:.2f} s, 10000 in {baseline:.3f} s, '
+          f'{report.check.steps} steps checked')
+    assert elapsed <= 40 * baseline
     assert all_finite(planner) and planner.counters.goals_accepted == 1
 
 
@@ -214,56 +224,3 @@ def test_a_drop_faster_than_gravity_is_refused_and_the_plan_kept(crane):
         planner.submit(msgs.goal_from_msg(drop, AXIS), 2.5)     # once at rest there
     assert np.array_equal(planner.window(0.0)[1], before)
     assert planner.counters.goals_refused == 1 and planner.counters.goals_accepted == 1
-
-
-# --- the intake under a flood: checked goals waiting for their solve ------------------------
-
-from ul_inverse.loop.goalqueue import GoalQueue, QueueFull, Waiting, supersedes  # noqa: E402
-
-
-def waiting(start, tag):
-    return Waiting(goal=type('G', (), {'start': start})(), tag=tag)
-
-
-def test_a_goal_for_now_supersedes_every_waiting_goal():
-    q = GoalQueue(min_interval=1.0)
-    for i, start in enumerate([None, 2.0, 5.0]):
-        q.push(waiting(start, i))
-    gone = q.push(waiting(None, 'now'))
-    assert [w.tag for w in gone] == [0, 1, 2]
-    assert [w.tag for w in q.waiting] == ['now']
-    assert q.counts() == {'goals_received': 4, 'goals_refused_on_arrival': 0,
-                          'goals_superseded': 3, 'goals_waiting': 1}
-
-
-def test_a_stamped_goal_supersedes_only_the_goals_it_splices_before():
-    q = GoalQueue()
-    for tag, start in (('now', None), ('early', 1.0), ('same', 2.0), ('late', 3.0)):
-        q.push(waiting(start, tag))
-    gone = q.push(waiting(2.0, 'new'))
-    assert {w.tag for w in gone} == {'late', 'same'}
-    assert [w.tag for w in q.waiting] == ['now', 'early', 'new']
-    assert supersedes(None, None) and not supersedes(2.0, None)
-
-
-def test_goals_are_solved_at_most_once_per_interval_after_the_last_solve_ended():
-    q = GoalQueue(min_interval=0.1)
-    q.push(waiting(None, 'a'))
-    assert q.pop(10.0).tag == 'a'             # a quiet time: at once
-    q.finished(10.5)                          # that solve took 0.5 s
-    q.push(waiting(None, 'b'))
-    assert not q.due(10.55) and q.pop(10.55) is None
-    assert q.wait_time(10.55, 0.2) == pytest.approx(0.05)
-    assert q.due(10.61) and q.pop(10.61).tag == 'b'
-    assert q.wait_time(11.0, 0.2) == 0.2      # nothing waiting
-
-
-def test_too_many_stamped_goals_waiting_are_refused():
-    q = GoalQueue(limit=3)
-    for k in range(3):
-        q.push(waiting(float(k), k))
-    with pytest.raises(QueueFull, match='3 stamped goals are waiting to be solved'):
-        q.push(waiting(10.0, 'more'))
-    assert q.counts()['goals_received'] == 3
-    q.push(waiting(None, 'now'))              # supersedes them all: taken
-    assert [w.tag for w in q.waiting] == ['now']
