@@ -113,8 +113,9 @@ def flood(spec: dict[str, Any]) -> None:
 
 
 def probe(spec: dict[str, Any]) -> None:
-    """Publish a marker topic spec['marker'] and, for spec['duration'] s, note the graph
-    (topics, nodes) and the outputs of the plant; then write them."""
+    """Publish a marker topic spec['marker'] and, for spec['duration'] s or until the file
+    spec['stop_file'] appears (then 0.5 s more, for what is still on its way), note the
+    graph (topics, nodes) and the outputs of the plant; then write them."""
     from std_msgs.msg import Empty
     from sensor_msgs.msg import JointState
     rclpy, node = _init('probe')
@@ -126,7 +127,10 @@ def probe(spec: dict[str, Any]) -> None:
     topics: set[str] = set()
     nodes: dict[str, int] = {}
     end = time.monotonic() + spec['duration']
+    stop = Path(spec['stop_file']) if spec.get('stop_file') else None
     while time.monotonic() < end:
+        if stop is not None and stop.exists():
+            end, stop = min(end, time.monotonic() + 0.5), None
         marker.publish(Empty())
         rclpy.spin_once(node, timeout_sec=0.05)
         topics |= {name for name, _ in node.get_topic_names_and_types()}

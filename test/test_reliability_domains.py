@@ -39,7 +39,11 @@ def domains(tmp_path_factory):
         for key, loop in loops.items():
             assert loop.wait_for_log('feedforward', 'holding', START), loop.tail('feedforward')
             assert loop.wait_for_log('plant', 'start at outputs', START), loop.tail('plant')
-            spec = {'marker': f'/marker_{key}', 'duration': 8.0,
+            # until the plants are done (a positive signal, not a wall-clock span: in
+            # lockstep on a loaded machine the 4 s of simulated time took longer than the
+            # 8 s the probe had, and it saw the plant mid-move)
+            spec = {'marker': f'/marker_{key}', 'duration': 4 * START,
+                    'stop_file': str(tmp / 'plants_done'),
                     'out': str(tmp / f'probe_{key}.json')}
             probes[key] = start_helper('probe', spec, loop.env, tmp / f'probe_{key}.log')
         for key, loop in loops.items():
@@ -49,6 +53,7 @@ def domains(tmp_path_factory):
         for key, loop in loops.items():
             assert loop.wait('goal', START) == 0, loop.tail('goal')
             assert loop.wait('plant', START) == 0, loop.tail('plant')
+        (tmp / 'plants_done').touch()
         for key, probe in probes.items():
             assert probe.wait(30) == 0, (tmp / f'probe_{key}.log').read_text()
             out[key] = json.loads((tmp / f'probe_{key}.json').read_text())
