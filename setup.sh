@@ -1,6 +1,10 @@
 #!/usr/bin/env bash
 # Creates .venv with the pinned dependencies of requirements.txt and installs ul_inverse
-# into it. Re-running is cheap: it only reinstalls when requirements.txt or setup.py changed.
+# into it, then builds the interface package interfaces/ul_inverse_interfaces (the
+# FollowOutputs action) into the same venv with CMake and the ROS 2 wheels' generators
+# (requirements-interfaces.txt; about 80 s the first time). Re-running is cheap: each part
+# is redone only when its inputs changed. UL_INVERSE_NO_INTERFACES=1 skips the interfaces
+# (the nodes then run without the action).
 set -euo pipefail
 cd "$(dirname "$0")"
 PY=${PYTHON:-$(command -v python3.11 || command -v python3)}
@@ -12,3 +16,5 @@ if [ ! -x .venv/bin/python ] || [ requirements.txt -nt "$stamp" ] || [ setup.py 
   .venv/bin/python -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e .
   touch "$stamp"
 fi
+[ "${UL_INVERSE_NO_INTERFACES:-0}" = 1 ] && exit 0
+exec bash interfaces/build-into-venv.sh "$PWD/.venv"

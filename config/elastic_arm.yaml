@@ -8,15 +8,13 @@
     l: [0.5, 0.5]        # m, link lengths
     J: [0.05, 0.05]      # kg m^2, rotor inertias reflected through the gears
     K: [100.0, 100.0]    # N m/rad, joint stiffnesses
-# Node settings (ul-inverse feedforward / plant; analyze and solve ignore them). The plant's
-# feedback gains are in config/gains.yaml.
-feedforward:
-  ros__parameters:
+    # node settings (the feedforward's and the plant's; each node takes its own and
+    # ignores the others, analyze and solve ignore them all). Everything is under /** so
+    # that -p overrides it and it holds for any node name or namespace. The plant's
+    # feedback gains: config/gains/<system>.yaml.
     dt: 0.001            # s, solver step
     horizon: 2.0         # s, receding window
     replan_period: 0.1   # s, between windows
     publish_rate: 200.0  # Hz, control and predicted_state (wall clock; sim time: each tick)
     method: bdf4
-plant:
-  ros__parameters:
     rate: 1000.0         # Hz, RK4 integration

@@ -58,7 +58,7 @@ def test_colcon_installs_every_executable_where_ros2_run_looks(workspace):
     share = workspace / 'install' / 'ul_inverse' / 'share'
     assert (share / 'ament_index' / 'resource_index' / 'packages' / 'ul_inverse').is_file()
     assert (share / 'ul_inverse' / 'package.xml').is_file()
-    assert (share / 'ul_inverse' / 'config' / 'gains.yaml').is_file()
+    assert (share / 'ul_inverse' / 'config' / 'gains' / 'overhead_crane.yaml').is_file()
 
 
 def test_the_installed_feedforward_starts_and_explains_itself(workspace):

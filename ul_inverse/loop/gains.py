@@ -2,7 +2,10 @@
 
 ``Gains``: u = u_ff + Kp (q_d - q) + Kd (v_d - v) (+ pairs on the outputs), Kp and Kd
 (m x n). The default is one gain pair per input on the coordinate that input drives
-(``config/gains.yaml``); a system may add pairs on other coordinates (the cranes damp the
+(``config/gains/<system>.yaml``: ROS parameter files, ``/**: {ros__parameters: {gains:
+{<input>: {<coordinate or output>: [kp, kd]}}}}``, so that one can be passed to the plant
+with ``--params-file`` as it is; closed-loop stability about the rest states is checked in
+test/test_online.py); a system may add pairs on other coordinates (the cranes damp the
 payload swing through the rope angles). A system without an entry gets a pair on the
 coordinate with the largest entry of B = dQ/du for that input, kp = M_cc w^2,
 kd = 2 zeta M_cc w. For q' = A(q) v with A != I (ship, aircraft: body velocities) the
@@ -24,7 +27,7 @@ from ..paths import example_name
 
 AUTO_OMEGA = 2 * math.pi * 0.5     # rad/s, closed-loop bandwidth of the automatic gains
 AUTO_ZETA = 1.0                    # damping ratio of the automatic gains
-GAINS_FILE = 'gains.yaml'
+GAINS_DIR = 'gains'           # config/gains/<system>.yaml
 
 
 class GainsError(ValueError):
@@ -104,15 +107,21 @@ def gains_from_mapping(model, table: Mapping[str, Mapping[str, Sequence[float]]]
 
 
 def configured_gains(model, config_dir: Path | None) -> dict | None:
-    """The entry of ``config/gains.yaml`` for this model, or None."""
+    """The gains of ``config/gains/<system>.yaml`` for this model ({input: {name: [kp,
+    kd]}}), or None. The file is a ROS parameter file: its one node section's
+    ``ros__parameters: {gains: ...}``."""
     if config_dir is None:
         return None
-    path = Path(config_dir) / GAINS_FILE
+    path = Path(config_dir) / GAINS_DIR / f'{example_name(model)}.yaml'
     if not path.is_file():
         return None
     doc = yaml.safe_load(path.read_text()) or {}
-    entry = doc.get(example_name(model))
-    return entry if isinstance(entry, Mapping) else None
+    sections = [v.get('ros__parameters') for v in doc.values() if isinstance(v, Mapping)]
+    entry = next((s.get('gains') for s in sections if isinstance(s, Mapping)), None)
+    if not isinstance(entry, Mapping):
+        raise GainsError(f'{path}: expected /**: {{ros__parameters: {{gains: {{<input>: '
+                         f'{{<name>: [kp, kd]}}}}}}}}')
+    return entry
 
 
 def automatic_gains(problem: Problem, q: np.ndarray, u: np.ndarray) -> Gains:

@@ -2,7 +2,7 @@
 
 Integrates the model's forward dynamics M v' = Q (RK4 at ``rate``) with its own parameter
 set (so a model mismatch can be set: ``-p m:=110.0``), under u = u_ff + feedback
-(``config/gains.yaml``, ``gains.<input>.<name>:=[kp, kd]``). u_ff, q_d, v_d are the
+(``config/gains/<system>.yaml``, ``gains.<input>.<name>:=[kp, kd]``). u_ff, q_d, v_d are the
 feedforward's ``control_plan``/``plan`` interpolated at the plant's time (falling back to
 the latest ``control``/``predicted_state``). Publishes ``joint_states``, ``outputs``,
 ``applied_control`` every ``step_period``, ``visualization`` (the machine, drawn by
@@ -44,8 +44,9 @@ from .common import node_main
 from .params import declare, declare_model, declare_settings, float_list, model_values
 
 RESEND_S = 0.2      # s (wall): a tick not answered by then is sent again
+CATCH_UP_S = 0.05   # s (wall): longest catch-up of the wall-clock timer in one call
 GAINS_USAGE = (('gains.<input>.<name>', '[kp, kd] of an input on a coordinate or output '
-                '(defaults: config/gains.yaml)'),)
+                '(defaults: config/gains/<system>.yaml)'),)
 
 
 class PlantNode(Node):
@@ -183,8 +184,8 @@ class PlantNode(Node):
                 default = base.get(u_name, {}).get(name, [0.0, 0.0])
                 value = declare(self, f'gains.{u_name}.{name}',
                                 [float(x) for x in default],
-                                f'[kp, kd] of {u_name} on {name}', dynamic=True)
-                if not isinstance(value, list) or len(value) != 2:
+                                f'[kp, kd] of {u_name} on {name}', array_of=float)
+                if len(value) != 2:
                     raise ValueError(f'gains.{u_name}.{name} must be [kp, kd], got '
                                      f'{value!r}')
                 value = float_list(value)
@@ -326,8 +327,12 @@ class PlantNode(Node):
             self.advance()
 
     def on_wall_timer(self) -> None:
+        """Catch up with the wall clock, for at most CATCH_UP_S (wall) per call: a plant
+        slower than real time still answers services and signals in between."""
         now = self.get_clock().now().nanoseconds
-        while not self.done and self.t_ns + self.period_ns <= now:
+        until = time.monotonic() + CATCH_UP_S
+        while not self.done and self.t_ns + self.period_ns <= now and \
+                time.monotonic() < until:
             self.advance()
 
     # --- simulation -----------------------------------------------------------------

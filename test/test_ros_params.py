@@ -1,0 +1,76 @@
+"""Parameters as the ROS tools see them (real nodes over DDS, the real ``ros2 param``):
+every parameter has a value (``param dump``, ``param get`` of an empty array), the types
+are honest (a float where a float is meant, also when given as an integer), a change at
+run time is refused with the reason (never reported as done and ignored), and the shipped
+files are ROS parameter files in ``/**`` form: ``-p`` overrides them, a renamed node in a
+namespace still gets them, and a gains file passes as ``--params-file``."""
+import yaml
+
+import pytest
+
+from ul_inverse.loop.processes import Loop
+from ul_inverse.paths import config_dir
+
+from ros2_tools import require_ros2, ros2
+
+pytestmark = pytest.mark.ros
+
+
+@pytest.fixture(scope='module')
+def nodes(tmp_path_factory):
+    require_ros2()
+    cfg = config_dir()
+    with Loop(tmp_path_factory.mktemp('params')) as loop:
+        loop.start('ff', ['feedforward', '--ros-args', '-r', '__node:=ff1', '-r',
+                          '__ns:=/crane', '--params-file', str(cfg / 'overhead_crane.yaml'),
+                          '-p', 'horizon:=1.5', '-p', 'm:=110'])
+        loop.start('plant', ['plant', 'overhead_crane', '--ros-args', '--params-file',
+                             str(cfg / 'gains' / 'overhead_crane.yaml'), '-p',
+                             'gains.F1.s1:=[1, 2]'])
+        for name, text in (('ff', 'holding'), ('plant', 'start at outputs')):
+            assert loop.wait_for_log(name, text, 120), loop.tail(name)
+        yield loop
+
+
+def dump(loop, node):
+    out = ros2(loop, 'param', 'dump', node, check=True).stdout
+    return yaml.safe_load(out)[node]['ros__parameters']
+
+
+def test_dump_holds_every_parameter_typed_and_the_overrides(nodes):
+    p = dump(nodes, '/crane/ff1')
+    assert p['system'] == 'overhead_crane'      # the file's /** section, renamed node
+    assert p['horizon'] == 1.5                  # -p beats the file
+    assert p['m'] == 110.0 and isinstance(p['m'], float)   # -p m:=110 taken as a float
+    assert p['m_g'] == 100.0 and p['dt'] == 0.001
+    assert p['start_outputs'] == [] and p['start_velocity'] == []
+    assert p['limits_file'] == '' and p['retime'] is False
+
+
+def test_get_of_an_empty_array_and_describe(nodes):
+    got = ros2(nodes, 'param', 'get', '/crane/ff1', 'start_outputs', check=True).stdout
+    assert 'Double values are: []' in got, got
+    desc = ros2(nodes, 'param', 'describe', '/crane/ff1', 'm', check=True).stdout
+    assert 'Type: double' in desc and 'Read only: true' in desc, desc
+
+
+@pytest.mark.parametrize('value', ['-5.0', 'abc'])
+def test_a_model_parameter_set_at_run_time_is_refused_with_the_reason(nodes, value):
+    out = ros2(nodes, 'param', 'set', '/crane/ff1', 'm', value)
+    assert 'Setting parameter failed' in out.stdout + out.stderr, out
+    assert 'read-only' in out.stdout + out.stderr
+    assert dump(nodes, '/crane/ff1')['m'] == 110.0
+
+
+def test_settings_are_refused_too(nodes):
+    for name, value in (('splice_lead', '0.5'), ('transition_time', '3.0')):
+        out = ros2(nodes, 'param', 'set', '/crane/ff1', name, value)
+        assert 'Setting parameter failed' in out.stdout + out.stderr, (name, out)
+
+
+def test_a_gains_file_is_a_parameter_file_and_gains_are_typed(nodes):
+    p = dump(nodes, '/plant')
+    assert p['gains']['F1']['s1'] == [1.0, 2.0]                 # -p, integers given
+    assert p['gains']['F1']['x'] == [-1890.0, 535.0]            # from the file
+    out = ros2(nodes, 'param', 'set', '/plant', 'gains.F1.x', '[1.0, 2.0]')
+    assert 'Setting parameter failed' in out.stdout + out.stderr, out
