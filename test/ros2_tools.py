@@ -100,3 +100,38 @@ def wait_until(what, timeout: float, period: float = 0.2):
             return value
         time.sleep(period)
     return None
+
+
+PACKAGE_FILES = ('setup.py', 'setup.cfg', 'package.xml', 'README.md', 'resource', 'config',
+                 'launch', 'ul_inverse')
+
+
+def colcon_workspace(ws: Path) -> Path:
+    """A copy of the package built with ``colcon build`` in ``ws`` (src/ul_inverse); the
+    install prefix of ul_inverse."""
+    import shutil
+    src = ws / 'src' / 'ul_inverse'
+    src.mkdir(parents=True)
+    for name in PACKAGE_FILES:
+        path = ROOT / name
+        if path.is_dir():
+            shutil.copytree(path, src / name, ignore=shutil.ignore_patterns('__pycache__'))
+        elif path.exists():
+            shutil.copy2(path, src / name)
+    colcon = Path(sys.executable).with_name('colcon')
+    proc = subprocess.run([str(colcon), 'build', '--paths', 'src/ul_inverse'], cwd=ws,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    return ws / 'install' / 'ul_inverse'
+
+
+def installed_env(prefix: Path) -> dict:
+    """What sourcing the workspace sets: the package's prefix on AMENT_PREFIX_PATH (with
+    the venv's, where the wheels' packages and ul_inverse_interfaces are indexed) and
+    its site-packages on PYTHONPATH."""
+    import sysconfig
+    venv = Path(sys.prefix)
+    site = prefix / 'lib' / f'python{sys.version_info.major}.{sys.version_info.minor}' / \
+        'site-packages'
+    return {'AMENT_PREFIX_PATH': os.pathsep.join([str(prefix), str(venv)]),
+            'PYTHONPATH': os.pathsep.join([str(site), sysconfig.get_paths()['purelib']])}

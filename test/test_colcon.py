@@ -2,34 +2,22 @@
 workspace, find each executable the way ``ros2 run`` does (the ament index gives the
 package prefix, the executable is <prefix>/lib/ul_inverse/<name>) and start two of them."""
 import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
+from ros2_tools import colcon_workspace
+
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGE_FILES = ('setup.py', 'setup.cfg', 'package.xml', 'README.md', 'resource', 'config',
-                 'ul_inverse')
 EXECUTABLES = ('ul-inverse', 'feedforward', 'plant', 'recorder', 'replay', 'goal')
-COLCON = Path(sys.executable).with_name('colcon')
 
 
 @pytest.fixture(scope='module')
 def workspace(tmp_path_factory):
     ws = tmp_path_factory.mktemp('colcon_ws')
-    src = ws / 'src' / 'ul_inverse'
-    src.mkdir(parents=True)
-    for name in PACKAGE_FILES:
-        path = ROOT / name
-        if path.is_dir():
-            shutil.copytree(path, src / name, ignore=shutil.ignore_patterns('__pycache__'))
-        elif path.exists():
-            shutil.copy2(path, src / name)
-    proc = subprocess.run([str(COLCON), 'build', '--paths', 'src/ul_inverse'], cwd=ws,
-                          capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    colcon_workspace(ws)
     return ws
 
 
@@ -59,6 +47,7 @@ def test_colcon_installs_every_executable_where_ros2_run_looks(workspace):
     assert (share / 'ament_index' / 'resource_index' / 'packages' / 'ul_inverse').is_file()
     assert (share / 'ul_inverse' / 'package.xml').is_file()
     assert (share / 'ul_inverse' / 'config' / 'gains' / 'overhead_crane.yaml').is_file()
+    assert (share / 'ul_inverse' / 'launch' / 'loop.launch.xml').is_file()
 
 
 def test_the_installed_feedforward_starts_and_explains_itself(workspace):

@@ -74,3 +74,30 @@ def test_a_gains_file_is_a_parameter_file_and_gains_are_typed(nodes):
     assert p['gains']['F1']['x'] == [-1890.0, 535.0]            # from the file
     out = ros2(nodes, 'param', 'set', '/plant', 'gains.F1.x', '[1.0, 2.0]')
     assert 'Setting parameter failed' in out.stdout + out.stderr, out
+
+
+def echo(loop, topic, seconds):
+    """What ``ros2 topic echo TOPIC`` prints in ``seconds``."""
+    import signal
+    import subprocess
+    from ros2_tools import ROS2
+    proc = subprocess.Popen([str(ROS2), 'topic', 'echo', topic,
+                             'diagnostic_msgs/msg/DiagnosticArray'], env=loop.env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    try:
+        out, _ = proc.communicate(timeout=seconds)
+    except subprocess.TimeoutExpired:
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=20)
+    return out
+
+
+def test_status_on_diagnostics_with_hardware_id_and_the_node_name(nodes):
+    out = echo(nodes, '/diagnostics', 8)
+    assert "name: 'crane/ff1: overhead_crane'" in out, out[-2000:]
+    assert "name: 'plant: overhead_crane'" in out
+    assert "hardware_id: overhead_crane" in out
+    # the detailed status follows the node's name (~/status)
+    out = ros2(nodes, 'topic', 'echo', '--once', '/crane/ff1/status', timeout=60).stdout
+    assert 'key: horizon' in out and "hardware_id: overhead_crane" in out, out[-2000:]

@@ -61,7 +61,8 @@ FEEDFORWARD = COMMON + (
             3600.0),
     Setting('full_resolve', False, 're-solve the whole window at every replan (the result '
             'is the same)'),
-    Setting('status_rate', 2.0, 'rate of feedforward/status [Hz, wall clock]', 0.01, 100.0),
+    Setting('status_rate', 2.0, 'rate of ~/status and /diagnostics [Hz, wall clock]', 0.01,
+            100.0),
     Setting('time_origin', -1.0, 'ROS time of planner time 0 [s]; < 0: 0 under '
             'use_sim_time, else the start second', -1.0, 1e10),
     Setting('retime', False, 'a goal beyond the limits is slowed down to fit them (the '
@@ -93,7 +94,8 @@ PLANT = COMMON + (
             '(frame world)'),
     Setting('wait_for_goals', 0, 'with sim_time: start the clock once feedforward/status '
             'reports this many accepted goals (0: at once)', 0, 1000000),
-    Setting('status_rate', 2.0, 'rate of plant/status [Hz, wall clock]', 0.01, 100.0),
+    Setting('status_rate', 2.0, 'rate of ~/status and /diagnostics [Hz, wall clock]', 0.01,
+            100.0),
 )
 
 ROS_OWN = ('use_sim_time',)     # declared by rclpy itself

@@ -2,7 +2,8 @@
 
 Subscribes ``desired_outputs`` (trajectory_msgs/JointTrajectory with the model's output
 names; header.stamp 0 means now); publishes ``control`` (u_d now), ``predicted_state``
-(q_d, v_d now), ``plan`` and ``control_plan`` (the window ahead) and ``feedforward/status``.
+(q_d, v_d now), ``plan`` and ``control_plan`` (the window ahead), and its status on
+``~/status`` (latched; ``feedforward/status`` under the default name) and ``/diagnostics``.
 Every message is stamped with the time it is planned for. The planning itself lives in
 :mod:`ul_inverse.loop.planner` (no ROS there); this node converts messages and keeps time.
 
@@ -24,7 +25,6 @@ from typing import Sequence
 
 import numpy as np
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
@@ -128,8 +128,7 @@ class FeedforwardNode(Node):
         self.pub_plan = self.create_publisher(JointTrajectory, 'plan', latched)
         self.pub_control_plan = self.create_publisher(JointTrajectory, 'control_plan',
                                                       latched)
-        self.pub_status = self.create_publisher(DiagnosticArray, 'feedforward/status',
-                                                latched)
+        self.pub_status = msgs.StatusPublisher(self, self.model.name)  # ~/status, /diagnostics
         # goals: a volatile reader for any sender, and a transient-local one that also
         # gets what a latched sender (ul-inverse goal) published before this node had
         # matched it (discovery can lag by seconds); a goal coming in on both readers
@@ -359,9 +358,7 @@ class FeedforwardNode(Node):
         if w is not None:
             values['last_window_steps'] = w.steps
             values['last_window_us_per_step'] = w.us_per_step
-        self.pub_status.publish(msgs.status_msg(self.axis.ns(t), f'feedforward: '
-                                                f'{self.model.name}', self.level,
-                                                self.message, values))
+        self.pub_status.publish(self.axis.ns(t), self.level, self.message, values)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -230,3 +230,25 @@ def system_override(system: str | None) -> list:
         return []
     from rclpy.parameter import Parameter
     return [Parameter('system', Parameter.Type.STRING, system)]
+
+
+class StatusPublisher:
+    """A node's status, published twice: the detailed one on ``~/status`` (latched, so a
+    late reader gets the latest; follows a rename of the node) and the same on
+    ``/diagnostics`` (where diagnostic_aggregator and rqt_robot_monitor look). The
+    status's name is the node's (with its namespace) and the system's; ``hardware_id``
+    names the machine."""
+
+    def __init__(self, node, hardware_id: str):
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.status = node.create_publisher(DiagnosticArray, '~/status', latched)
+        self.diagnostics = node.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.name = f'{node.get_fully_qualified_name().lstrip("/")}: {hardware_id}'
+        self.hardware_id = hardware_id
+
+    def publish(self, ns: int, level: str, message: str, values: Mapping[str, Any]) -> None:
+        msg = status_msg(ns, self.name, level, message, values, self.hardware_id)
+        self.status.publish(msg)
+        self.diagnostics.publish(msg)

@@ -6,8 +6,8 @@ set (so a model mismatch can be set: ``-p m:=110.0``), under u = u_ff + feedback
 feedforward's ``control_plan``/``plan`` interpolated at the plant's time (falling back to
 the latest ``control``/``predicted_state``). Publishes ``joint_states``, ``outputs``,
 ``applied_control`` every ``step_period``, ``visualization`` (the machine, drawn by
-:mod:`ul_inverse.ros.markers`), ``/clock`` with ``sim_time``, and ``plant/status``
-(controls received, how late they came, steps without a plan: :mod:`ul_inverse.loop.latency`).
+:mod:`ul_inverse.ros.markers`), ``/clock`` with ``sim_time``, and its status on
+``~/status`` (``plant/status``) and ``/diagnostics`` (controls received, how late they came, steps without a plan: :mod:`ul_inverse.loop.latency`).
 
 Simulated time (``sim_time:=true``): the plant owns the clock. It publishes /clock(t),
 waits until the feedforward has answered for t (a ``control`` stamped after the previous
@@ -132,7 +132,7 @@ class PlantNode(Node):
             ClockMsg, '/clock', QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.pub_status = self.create_publisher(DiagnosticArray, 'plant/status', latched)
+        self.pub_status = msgs.StatusPublisher(self, self.model.name)  # ~/status, /diagnostics
         # the stream of "now" samples: under sim_time every answer counts (reliable);
         # on the wall clock the newest one does: best effort, so that over a lossy link
         # a lost sample is not waited for (reliable delivery holds the later ones back
@@ -268,8 +268,7 @@ class PlantNode(Node):
             level, message = 'warn', (f'inputs saturated since the last status: '
                                       f'{", ".join(cut)} (at the limits of '
                                       f'{self.limits.where})')
-        self.pub_status.publish(msgs.status_msg(self.t_ns, f'plant: {self.model.name}',
-                                                level, message, values))
+        self.pub_status.publish(self.t_ns, level, message, values)
 
     def on_ff_status(self, msg) -> None:
         values = msgs.status_values(msg)
