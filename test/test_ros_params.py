@@ -101,3 +101,20 @@ def test_status_on_diagnostics_with_hardware_id_and_the_node_name(nodes):
     # the detailed status follows the node's name (~/status)
     out = ros2(nodes, 'topic', 'echo', '--once', '/crane/ff1/status', timeout=60).stdout
     assert 'key: horizon' in out and "hardware_id: overhead_crane" in out, out[-2000:]
+
+
+def test_the_plant_on_the_wall_clock_publishes_no_clock(nodes):
+    proc = ros2(nodes, 'topic', 'info', '/clock')
+    out = proc.stdout + proc.stderr     # (no node uses /clock: "Unknown topic")
+    assert 'Publisher count: 0' in out or "Unknown topic '/clock'" in out, out
+
+
+def test_a_plant_told_use_sim_time_says_what_to_do_instead(tmp_path):
+    import subprocess
+    import sys
+    proc = subprocess.run([sys.executable, '-m', 'ul_inverse.app.cli', 'plant', 'two_mass',
+                           '--ros-args', '-p', 'use_sim_time:=true'], capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and 'sim_time:=true' in lines[0], proc.stderr

@@ -381,7 +381,30 @@ class Planner:
     def _stop(self, k_root: int) -> None:
         """After a failed window: bring the outputs to rest, if that can be solved (a
         vehicle: to steady straight motion at the current velocity)."""
-        k_s = min(k_root, self.k_last)
+        stopped = self._stop_from(min(k_root, self.k_last))
+        if stopped is None:
+            self.last_error += '; no stop could be solved either: holding the last valid row'
+            return
+        self.last_error += (f'; going on straight at {np.round(stopped[1], 6).tolist()}/s'
+                            if self.under_way else
+                            f'; stopping at {np.round(stopped[1], 6).tolist()}')
+
+    def stop(self, t_now: float) -> float:
+        """Stop as soon as the plan allows (a cancelled goal): from the first grid time
+        ``splice_lead`` after ``t_now``, a join to rest where the motion can come to rest
+        (a vehicle: to steady straight motion at its velocity) that solves, the shortest
+        of 1, 2, 4, 8 s. Returns the time it is at rest; GoalError (the plan unchanged) if
+        no stop solves."""
+        k_s = max(self.grid_ceil(t_now + self.config.splice_lead), self.k_root)
+        stopped = self._stop_from(min(k_s, self.k_last))
+        if stopped is None:
+            raise GoalError('no stop within 8 s could be solved from '
+                            f't={k_s * self.dt:.6g} s')
+        return stopped[0]
+
+    def _stop_from(self, k_s: int) -> tuple[float, np.ndarray] | None:
+        """Splice a stop at grid index ``k_s`` into the plan if one solves: (the time it
+        ends, where it ends: the outputs or, under way, the velocity), else None."""
         t_s = k_s * self.dt
         d = derivatives_at(self.plan, t_s, JOIN_ORDER)
         T = STOP_TIME
@@ -400,12 +423,9 @@ class Planner:
             if report.ok:
                 self.plan = plan
                 self._commit(k_s, rows, keep_from=self.k_root)
-                self.last_error += (f'; going on straight at {np.round(d[1], 6).tolist()}/s'
-                                    if self.under_way else
-                                    f'; stopping at {np.round(target[0], 6).tolist()}')
-                return
+                return t_s + T, (d[1] if self.under_way else target[0])
             T *= 2
-        self.last_error += '; no stop could be solved either: holding the last valid row'
+        return None
 
     # --- goals -----------------------------------------------------------------------------
     def fit(self, goal: Goal) -> Fitted:

@@ -4,6 +4,8 @@ Subscribes ``desired_outputs`` (trajectory_msgs/JointTrajectory with the model's
 names; header.stamp 0 means now); publishes ``control`` (u_d now), ``predicted_state``
 (q_d, v_d now), ``plan`` and ``control_plan`` (the window ahead), and its status on
 ``~/status`` (latched; ``feedforward/status`` under the default name) and ``/diagnostics``.
+Goals also come as the action ``~/follow_outputs`` (:mod:`ul_inverse.ros.follow`:
+accepted or rejected at once, feedback, a result; it reads the plant's ``outputs``).
 Every message is stamped with the time it is planned for. The planning itself lives in
 :mod:`ul_inverse.loop.planner` (no ROS there); this node converts messages and keeps time.
 
@@ -41,6 +43,7 @@ from ..loop.goal_limits import node_limits, with_reserve
 from ..loop.goals import GoalError, check_goal
 from ..loop.planner import Planner, PlannerConfig
 from ..loop.settings import FEEDFORWARD
+from . import follow
 from . import messages as msgs
 from .common import node_main
 from .params import declare_model, declare_settings, model_values
@@ -121,6 +124,7 @@ class FeedforwardNode(Node):
                 f'(retime {"on" if cfg.retime else "off"})')
 
     def _make_io(self, p: dict) -> None:
+        self.plan_lock = threading.RLock()      # the planner: its thread and the action's
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.pub_control = self.create_publisher(JointState, 'control', 10)
@@ -154,6 +158,14 @@ class FeedforwardNode(Node):
             self.worker = threading.Thread(target=self._work, name='planner', daemon=True)
             self.worker.start()
             self.create_timer(1.0 / p['publish_rate'], self.on_timer)
+        self.action = None
+        action_type = follow.interface()
+        if action_type is None:
+            self.get_logger().warning('no action ~/follow_outputs: ul_inverse_interfaces '
+                                      'is not installed (./setup.sh builds it); goals on '
+                                      'desired_outputs only')
+        else:
+            self.action = follow.FollowOutputsServer(self, action_type)
         self.create_timer(1.0 / p['status_rate'], self.on_status_timer,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.create_timer(GOAL_POLL_S, self.on_goal_timer,
@@ -193,13 +205,15 @@ class FeedforwardNode(Node):
             except queue.Empty:
                 job = ('due',)
             try:
-                if job[0] == 'replan':
-                    self.replan(job[1])
-                self._solve_due()       # the newest of the goals taken so far
+                with self.plan_lock:    # (the action's goals are solved in its callback)
+                    if job[0] == 'replan':
+                        self.replan(job[1])
+                    self._solve_due()       # the newest of the goals taken so far
             except Exception as exc:        # keep planning; say what happened
                 self.level, self.message = 'error', f'{type(exc).__name__}: {exc}'
                 self.get_logger().error(self.message)
-            self.snap = self.planner.snapshot()
+            with self.plan_lock:
+                self.snap = self.planner.snapshot()
 
     def tick(self, t: float) -> None:
         if t >= self.next_replan - 1e-9:
@@ -278,13 +292,23 @@ class FeedforwardNode(Node):
     def _solve_goal(self, item) -> None:
         digest, received = item.tag
         try:
-            fitted = self.planner.fit(item.goal)    # retimed to the limits (retime:=true)
-            t = self.last_tick if (self.sim and self.last_tick is not None) else self._now()
-            report = self.planner.submit(fitted.goal, t, note=fitted.note)
+            self.accept_goal(item.goal, digest, received)
         except GoalError as exc:
             self._refused(digest, exc)
-            return
-        self.publish_plan(t)
+
+    def accept_goal(self, goal, digest: str, received: float | None = None):
+        """Fit and splice ``goal`` into the plan now (GoalError if refused: the plan stays);
+        the plan and the status published, a running action goal preempted. The report."""
+        received = time.perf_counter() if received is None else received
+        with self.plan_lock:
+            fitted = self.planner.fit(goal)     # retimed to the limits (retime:=true)
+            t = self.plan_time()
+            report = self.planner.submit(fitted.goal, t, note=fitted.note)
+            self.publish_plan(t)
+            if not self.sim:
+                self.snap = self.planner.snapshot()
+        if self.action is not None:
+            self.action.preempt(digest)
         latency = 1e3 * (time.perf_counter() - received)
         self.goal_info.update(goal=digest, goal_status='accepted', goal_note=report.note,
                               goal_latency_ms=latency, goal_t_splice=report.t_splice,
@@ -299,6 +323,42 @@ class FeedforwardNode(Node):
         self.get_logger().info(self.message + f' (checked {report.check.steps} steps in '
                                f'{1e3 * report.check.solve_time:.1f} ms)')
         self.publish_status()
+        return report
+
+    def refuse(self, digest: str, exc: Exception) -> None:
+        """A goal refused (logged, in the status)."""
+        self._refused(digest, exc)
+
+    def plan_time(self) -> float:
+        """The plan's present: the last /clock tick under use_sim_time, else now."""
+        return self.last_tick if (self.sim and self.last_tick is not None) else self._now()
+
+    def desired_outputs(self, t: float) -> np.ndarray | None:
+        """The plan's outputs at ``t`` (the grid time at or before it), None off the plan."""
+        if self.sim:
+            k = self.planner.grid_floor(t)
+            z = self.planner.row(k) if self.planner.k_root - 8 <= k <= self.planner.k_last \
+                else None
+        else:
+            k0, rows = self.snap
+            k = int(math.floor(t / self.planner.dt + 1e-6))
+            z = rows[k - k0] if 0 <= k - k0 < len(rows) else None
+        if z is None or not np.all(np.isfinite(z)):
+            return None
+        return np.asarray(self.problem.Phi(z[self.problem.sym.layout.q]), dtype=float)
+
+    def stop_motion(self, t: float, digest: str) -> float:
+        """Stop along a stop that solves (a cancelled action goal); when it is at rest."""
+        with self.plan_lock:
+            t_end = self.planner.stop(t)
+            self.publish_plan(t)
+            if not self.sim:
+                self.snap = self.planner.snapshot()
+        self.level, self.message = 'ok', f'goal {digest} cancelled: at rest from ' \
+            f't={t_end:.6g} s'
+        self.get_logger().info(self.message)
+        self.publish_status()
+        return t_end
 
     def replan(self, t: float) -> None:
         report = self.planner.replan(t)

@@ -78,6 +78,11 @@ class PlantNode(Node):
     def _make_sim(self, p: dict) -> None:
         model, nominal = self.model, self.nominal
         self.sim_time, self.lockstep = p['sim_time'], p['lockstep']
+        if self.get_parameter('use_sim_time').value and not self.sim_time:
+            raise ValueError('use_sim_time:=true would wait for a /clock that only the '
+                             'plant itself can publish: give the plant -p sim_time:=true '
+                             '(it then owns the clock and publishes /clock) and the other '
+                             'nodes -p use_sim_time:=true')
         self.h = 1.0 / p['rate']
         self.substeps = max(1, int(round(p['step_period'] / self.h)))
         self.period_ns = int(round(self.substeps * self.h * 1e9))
@@ -128,8 +133,10 @@ class PlantNode(Node):
         self.pub_js = self.create_publisher(JointState, 'joint_states', 10)
         self.pub_y = self.create_publisher(JointState, 'outputs', 10)
         self.pub_u = self.create_publisher(JointState, 'applied_control', 10)
-        self.pub_clock = self.create_publisher(
-            ClockMsg, '/clock', QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+        if self.sim_time:       # the clock source: /clock only when simulating time
+            self.pub_clock = self.create_publisher(
+                ClockMsg, '/clock', QoSProfile(depth=10,
+                                               reliability=ReliabilityPolicy.RELIABLE))
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.pub_status = msgs.StatusPublisher(self, self.model.name)  # ~/status, /diagnostics

@@ -1,0 +1,126 @@
+"""The action ~/follow_outputs of the feedforward, driven by the real ``ros2 action
+send_goal --feedback`` (and an rclpy client in its own process, to cancel), with the plant
+closing the loop on the wall clock: an accepted goal gets feedback at >= 10 Hz (by its
+stamps) and a result; a goal the feedforward cannot follow is rejected, its reason in the
+log and the status; a goal replaced by a newer one gets an aborted result naming it; a
+cancelled goal comes to rest and ends CANCELED."""
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from ul_inverse.loop.processes import Loop
+
+from ros2_tools import ROS2, require_interfaces, require_ros2, ros2, wait_until
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+ACTION = '/feedforward/follow_outputs'
+TYPE = 'ul_inverse_interfaces/action/FollowOutputs'
+STATUS_ABORTED, STATUS_CANCELED = 6, 5
+
+
+def goal(to: float, seconds: int, names=('s',), **extra) -> str:
+    g = {'trajectory': {'joint_names': list(names),
+                        'points': [{'positions': [to], 'time_from_start': {'sec': seconds}}]},
+         **extra}
+    return yaml.safe_dump(g, default_flow_style=True).strip()
+
+
+@pytest.fixture(scope='module')
+def loop(tmp_path_factory):
+    require_ros2()
+    require_interfaces()
+    with Loop(tmp_path_factory.mktemp('action')) as lp:
+        lp.start('feedforward', ['feedforward', 'two_mass'])
+        lp.start('plant', ['plant', 'two_mass'])
+        for name, text in (('feedforward', 'holding'), ('plant', 'start at outputs')):
+            assert lp.wait_for_log(name, text, 120), lp.tail(name)
+        yield lp
+
+
+def send(loop, goal_yaml, timeout=120):
+    return ros2(loop, 'action', 'send_goal', '--feedback', ACTION, TYPE, goal_yaml,
+                timeout=timeout)
+
+
+def feedbacks(text):
+    """The feedback messages in send_goal's output, as dicts."""
+    out = []
+    for chunk in text.split('Feedback:')[1:]:
+        body = chunk.split('Result:')[0].split('Goal finished')[0].strip()
+        body = body.replace('\n', '\n  ', 0)    # (the first line comes indented by 4)
+        lines = body.splitlines()
+        if lines:
+            lines[0] = lines[0].strip()
+        body = '\n'.join(lines)
+        try:
+            out.append(yaml.safe_load(body))
+        except yaml.YAMLError:
+            pass
+    return [f for f in out if isinstance(f, dict)]
+
+
+def test_a_goal_gets_feedback_at_10_hz_and_a_result(loop):
+    out = send(loop, goal(0.5, 2, goal_tolerance=[0.02], goal_time_tolerance=3.0))
+    text = out.stdout + out.stderr
+    assert 'Goal accepted' in text, text[-2000:]
+    assert 'error_code: 0' in text and 'SUCCEEDED' in text, text[-2000:]
+    fb = feedbacks(text)
+    assert len(fb) >= 10, text[-2000:]
+    stamps = [f['stamp']['sec'] + f['stamp']['nanosec'] * 1e-9 for f in fb]
+    rate = (len(stamps) - 1) / (stamps[-1] - stamps[0])
+    assert rate >= 10.0, rate
+    last = fb[-1]
+    assert last['output_names'] == ['s'] and len(last['actual']) == 1
+    assert abs(last['actual'][0] - last['desired'][0] - last['error'][0]) < 1e-9
+    assert abs(last['actual'][0] - 0.5) < 0.02
+
+
+@pytest.mark.parametrize('bad, reason', [
+    (goal(0.5, 2, names=('y',)), 'joint_names [y] are not the outputs'),
+    (goal(0.5, 2, goal_tolerance=[0.1, 0.1]), 'goal_tolerance must be empty or 1 numbers'),
+    (goal(50.0, 1), 'refused'),     # far beyond the limits in 1 s
+])
+def test_a_goal_that_cannot_be_followed_is_rejected_with_its_reason(loop, bad, reason):
+    out = send(loop, bad)
+    assert 'Goal was rejected' in out.stdout + out.stderr, out.stdout[-2000:]
+    assert wait_until(lambda: reason in loop.procs['feedforward'].log.read_text(), 10), \
+        loop.tail('feedforward')
+    status = ros2(loop, 'topic', 'echo', '--once', '/feedforward/status').stdout
+    assert 'goal refused' in status and 'value: refused' in status, status[-2000:]
+
+
+def test_a_goal_replaced_by_a_newer_one_gets_an_aborted_result(loop):
+    first = subprocess.Popen([str(ROS2), 'action', 'send_goal', '--feedback', ACTION, TYPE,
+                              goal(1.0, 6)], env=loop.env, stdout=subprocess.PIPE,
+                             stderr=subprocess.STDOUT, text=True,
+                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    try:
+        assert wait_until(lambda: 'accepted: ends' in loop.procs['feedforward'].log
+                          .read_text().split('goal')[-1] or None, 60) is not None
+        second = send(loop, goal(0.2, 3))
+        assert 'SUCCEEDED' in second.stdout, second.stdout[-2000:]
+        out, _ = first.communicate(timeout=60)
+    finally:
+        if first.poll() is None:
+            first.kill()
+    assert 'error_code: -6' in out and 'preempted by goal' in out, out[-2000:]
+    assert 'ABORTED' in out
+
+
+def test_a_cancelled_goal_comes_to_rest_and_ends_canceled(loop):
+    script = Path(__file__).with_name('action_cancel.py')
+    proc = subprocess.run([sys.executable, str(script), ACTION, goal(1.5, 5), '1.5'],
+                          env=loop.env, capture_output=True, text=True, timeout=180)
+    assert 'accepted' in proc.stdout and 'cancel answer: 1 canceling' in proc.stdout, \
+        proc.stdout + proc.stderr
+    assert f'result: status {STATUS_CANCELED} error_code -7 cancelled: at rest' in \
+        proc.stdout, proc.stdout + loop.tail('feedforward')
+    plan = yaml.safe_load(ros2(loop, 'topic', 'echo', '--once', '/plan').stdout
+                          .split('---')[0])
+    speeds = [abs(v) for p in plan['points'] for v in p['velocities']]
+    assert max(speeds) < 1e-6, max(speeds)

@@ -1,0 +1,238 @@
+"""The feedforward's action ``~/follow_outputs`` (ul_inverse_interfaces/action/FollowOutputs).
+
+Like control_msgs/FollowJointTrajectory, for the model's outputs:
+
+- **Goal**: ``trajectory`` (the semantics of the topic ``desired_outputs``) and tolerances.
+  The goal callback checks and solves it at once, as a goal on the topic is (retimed with
+  ``retime:=true``): a goal the feedforward cannot follow is *rejected*, the reason in the
+  node's log, ``~/status`` and ``/diagnostics`` (the action protocol's answer has no room for
+  it); an accepted goal is in the plan already.
+- **Feedback** at ``FEEDBACK_HZ`` (wall clock): the outputs desired by the plan, the
+  measured ones (topic ``outputs``; empty until one arrives) and their difference, at the
+  stamp of the measurement (else at the plan's time), and the time from the goal's first
+  point and to its end.
+- **Result** (``error_code``, ``error_string``): SUCCESSFUL once the plan's time passes the
+  goal's end (within ``goal_tolerance`` of its last point, where given, by
+  ``goal_time_tolerance``); PATH_TOLERANCE_VIOLATED (the machine is stopped) or
+  GOAL_TOLERANCE_VIOLATED; PREEMPTED when a newer goal (action or topic) replaces it;
+  CANCELED once a cancelled goal has come to rest along a stop that solves
+  (``Planner.stop``).
+
+The goal handle stays ACCEPTED while the goal runs and is executed when its result is
+known: the executor is single-threaded (a coroutine that waits would keep it busy), so
+nothing here blocks and no callback waits for another.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.clock import Clock, ClockType
+from sensor_msgs.msg import JointState
+
+from ..loop.goals import GoalError, check_goal
+from . import messages as msgs
+
+FEEDBACK_HZ = 25.0      # feedback and the goals' checks [Hz, wall clock]
+
+
+def interface():
+    """The action type, or None where ul_inverse_interfaces is not built (./setup.sh)."""
+    try:
+        from ul_inverse_interfaces.action import FollowOutputs
+    except ImportError:
+        return None
+    return FollowOutputs
+
+
+@dataclass
+class Running:
+    """One accepted goal of the action."""
+    digest: str
+    t_first: float
+    t_end: float
+    target: np.ndarray                      # the last point's outputs
+    path_tol: np.ndarray | None
+    goal_tol: np.ndarray | None
+    time_tol: float
+    handle: Any = None
+    result: tuple[int, str] | None = None   # (error_code, error_string) once it is over
+    stop_end: float | None = None           # cancelled: when the stop is at rest
+    extra: dict = field(default_factory=dict)
+
+
+class FollowOutputsServer:
+    """``~/follow_outputs`` of a FeedforwardNode (see the module docstring)."""
+
+    def __init__(self, node, action_type):
+        self.node, self.A = node, action_type
+        self.R = action_type.Result
+        self.m = node.model.m
+        self.names = list(node.model.output_names)
+        self.pending: dict[int, Running] = {}       # accepted, handle not yet given
+        self.running: dict[bytes, Running] = {}
+        self.finished: dict[bytes, Running] = {}
+        self.actual: tuple[float, np.ndarray] | None = None     # (t, outputs) measured
+        node.create_subscription(JointState, 'outputs', self.on_outputs, 10)
+        self.server = ActionServer(node, action_type, '~/follow_outputs',
+                                   execute_callback=self.on_execute,
+                                   goal_callback=self.on_goal,
+                                   handle_accepted_callback=self.on_accepted,
+                                   cancel_callback=self.on_cancel)
+        node.create_timer(1.0 / FEEDBACK_HZ, self.on_timer,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    @property
+    def name(self) -> str:
+        return self.node.resolve_action_name('~/follow_outputs')
+
+    # --- callbacks of the action server ---------------------------------------------------
+    def on_goal(self, request) -> GoalResponse:
+        node = self.node
+        digest = msgs.goal_digest(request.trajectory)
+        try:
+            path_tol = self._tolerance(request.path_tolerance, 'path_tolerance')
+            goal_tol = self._tolerance(request.goal_tolerance, 'goal_tolerance')
+            time_tol = float(request.goal_time_tolerance)
+            if not (math.isfinite(time_tol) and time_tol >= 0):
+                raise GoalError(f'goal_time_tolerance must be >= 0, got {time_tol!r}')
+            goal = check_goal(msgs.goal_from_msg(request.trajectory, node.axis),
+                              node.model.output_names, moving_end=node.planner.under_way)
+        except GoalError as exc:
+            node.goals.reject()             # counted as the topic's refusals on arrival
+            node.planner.last_error = f'goal refused: {exc}'
+            node.refuse(digest, exc)
+            return GoalResponse.REJECT
+        try:
+            report = node.accept_goal(goal, digest)     # (the planner counts refusals)
+        except GoalError as exc:
+            node.refuse(digest, exc)
+            return GoalResponse.REJECT
+        target = np.asarray(goal.positions[-1], dtype=float)
+        self.pending[id(request)] = Running(digest, report.t_first, report.t_end, target,
+                                            path_tol, goal_tol, time_tol)
+        return GoalResponse.ACCEPT
+
+    def on_accepted(self, handle) -> None:
+        run = self.pending.pop(id(handle.request))
+        run.handle = handle
+        self.running[bytes(handle.goal_id.uuid)] = run
+        self.node.get_logger().info(f'action goal {run.digest} accepted: ends at '
+                                    f't={run.t_end:.6g} s')
+
+    def on_cancel(self, handle) -> CancelResponse:
+        run = self.running.get(bytes(handle.goal_id.uuid))
+        return CancelResponse.ACCEPT if run is not None and run.result is None else \
+            CancelResponse.REJECT
+
+    def on_execute(self, handle):
+        """Called once the result is known (``handle.execute``): the terminal state."""
+        run = self.finished.pop(bytes(handle.goal_id.uuid))
+        code, text = run.result
+        if code == self.R.CANCELED and handle.is_cancel_requested:
+            handle.canceled()
+        elif code == self.R.SUCCESSFUL:
+            handle.succeed()
+        else:
+            handle.abort()
+        return self.R(error_code=code, error_string=text)
+
+    # --- from the node ------------------------------------------------------------------
+    def preempt(self, digest: str) -> None:
+        """A newer goal was accepted (action or topic): every running goal is over."""
+        for run in list(self.running.values()) + list(self.pending.values()):
+            if run.result is None and run.digest != digest:
+                run.result = (self.R.PREEMPTED, f'preempted by goal {digest}')
+
+    def on_outputs(self, msg) -> None:
+        ns, y, _, _ = msgs.joint_state_arrays(msg, self.names)
+        if y is not None and np.all(np.isfinite(y)):
+            self.actual = (self.node.axis.seconds(ns), y)
+
+    def on_timer(self) -> None:
+        if not self.running:
+            return
+        t = self.node.plan_time()
+        for key, run in list(self.running.items()):
+            if run.result is None:
+                self._follow(run, t)
+            if run.result is not None:
+                del self.running[key]
+                self.finished[key] = run
+                code, text = run.result
+                if code in (self.R.SUCCESSFUL, self.R.PREEMPTED):
+                    self.node.get_logger().info(f'action goal {run.digest}: {text}')
+                else:
+                    self.node.get_logger().warning(f'action goal {run.digest}: {text}')
+                run.handle.execute(self.on_execute)
+
+    # --- the checks ---------------------------------------------------------------------
+    def _tolerance(self, values, name: str) -> np.ndarray | None:
+        v = np.asarray(values, dtype=float)
+        if v.size == 0:
+            return None
+        if v.shape != (self.m,) or not np.all(np.isfinite(v)) or np.any(v < 0):
+            raise GoalError(f'{name} must be empty or {self.m} numbers >= 0 (one per '
+                            f'output: {", ".join(self.names)}), got {v.tolist()}')
+        return v
+
+    def _follow(self, run: Running, t: float) -> None:
+        t_y, y = self.actual if self.actual is not None else (t, None)
+        desired = self.node.desired_outputs(t_y)
+        if desired is None:
+            return
+        fb = self.A.Feedback()
+        fb.stamp = msgs.time_msg(self.node.axis.ns(t_y))
+        fb.output_names = self.names
+        fb.desired = desired.tolist()
+        fb.time_from_start = t - run.t_first
+        fb.time_to_end = run.t_end - t
+        error = None
+        if y is not None:
+            error = y - desired
+            fb.actual, fb.error = y.tolist(), error.tolist()
+        run.handle.publish_feedback(fb)
+        if run.stop_end is not None:
+            if t >= run.stop_end:
+                run.result = (self.R.CANCELED, f'cancelled: at rest from t={run.stop_end:.6g} s')
+            return
+        if run.handle.is_cancel_requested:
+            self._stop(run, t, 'cancelled')
+            return
+        active = run.t_first <= t_y <= run.t_end
+        if active and error is not None and run.path_tol is not None:
+            bad = [i for i in range(self.m)
+                   if run.path_tol[i] > 0 and abs(error[i]) > run.path_tol[i]]
+            if bad:
+                what = ', '.join(f'{self.names[i]} off by {error[i]:+.4g} (tolerance '
+                                 f'{run.path_tol[i]:g})' for i in bad)
+                self._stop(run, t, None)
+                run.result = (self.R.PATH_TOLERANCE_VIOLATED,
+                              f'path tolerance violated at t={t_y:.6g} s: {what}; stopping')
+                return
+        if t < run.t_end:
+            return
+        if run.goal_tol is None:
+            run.result = (self.R.SUCCESSFUL, f'reached the end at t={run.t_end:.6g} s')
+            return
+        off = None if y is None else np.abs(y - run.target)
+        within = off is not None and t_y >= run.t_end and all(
+            run.goal_tol[i] <= 0 or off[i] <= run.goal_tol[i] for i in range(self.m))
+        if within:
+            run.result = (self.R.SUCCESSFUL, f'within the goal tolerance at t={t_y:.6g} s')
+        elif t > run.t_end + run.time_tol:
+            what = 'no measured outputs (topic outputs)' if off is None else ', '.join(
+                f'{self.names[i]} off by {off[i]:.4g} (tolerance {run.goal_tol[i]:g})'
+                for i in range(self.m) if run.goal_tol[i] > 0 and off[i] > run.goal_tol[i])
+            run.result = (self.R.GOAL_TOLERANCE_VIOLATED,
+                          f'not within the goal tolerance {run.time_tol:g} s after the end '
+                          f'(t={run.t_end:.6g} s): {what}')
+
+    def _stop(self, run: Running, t: float, why: str | None) -> None:
+        try:
+            run.stop_end = self.node.stop_motion(t, run.digest)
+        except GoalError as exc:
+            run.result = (self.R.FAILED, f'{why or "stopping"}: {exc}')
