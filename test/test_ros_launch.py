@@ -88,3 +88,37 @@ def test_feedforward_launch_in_a_namespace(prefix, tmp_path):
         assert nodes
         got = ros2(loop, 'param', 'get', '/crane/feedforward', 'system', check=True).stdout
         assert 'two_mass' in got
+
+
+def test_the_managed_feedforward_goes_through_its_lifecycle(prefix, tmp_path):
+    """Started unconfigured by the launch file, driven with ``ros2 lifecycle set``."""
+    with Loop(tmp_path) as loop:
+        loop.env.update(installed_env(prefix))
+        start(loop, 'launch', [ROS2, 'launch', 'ul_inverse', 'feedforward.launch.py',
+                               'system:=two_mass', 'managed:=true', 'autostart:=false'])
+        assert wait_until(lambda: 'unconfigured' in ros2(loop, 'lifecycle', 'get',
+                                                         '/feedforward').stdout, 90)
+        assert '/feedforward/follow_outputs' not in ros2(loop, 'action', 'list').stdout
+        for transition, state in (('configure', 'inactive'), ('activate', 'active'),
+                                  ('deactivate', 'inactive'), ('cleanup', 'unconfigured'),
+                                  ('configure', 'inactive'), ('activate', 'active')):
+            out = ros2(loop, 'lifecycle', 'set', '/feedforward', transition)
+            assert 'Transitioning successful' in out.stdout, (transition, out.stdout,
+                                                              loop.tail('launch'))
+            got = ros2(loop, 'lifecycle', 'get', '/feedforward').stdout
+            assert got.startswith(state + ' '), (transition, got)
+            actions = ros2(loop, 'action', 'list').stdout
+            assert ('/feedforward/follow_outputs' in actions) == (state == 'active'), \
+                (transition, actions)
+        status = ros2(loop, 'topic', 'echo', '--once', '/feedforward/status').stdout
+        assert 'two_mass' in status
+
+
+def test_the_managed_feedforward_autostarts_from_the_launch_file(prefix, tmp_path):
+    with Loop(tmp_path) as loop:
+        loop.env.update(installed_env(prefix))
+        start(loop, 'launch', [ROS2, 'launch', 'ul_inverse', 'feedforward.launch.py',
+                               'system:=two_mass', 'managed:=true'])
+        assert loop.wait_for_log('launch', 'holding', 120), loop.tail('launch')
+        assert wait_until(lambda: ros2(loop, 'lifecycle', 'get', '/feedforward').stdout
+                          .startswith('active'), 60), loop.tail('launch')

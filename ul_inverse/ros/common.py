@@ -196,10 +196,12 @@ def spin_for(executor: Any, seconds: float, *, period: float = 0.01) -> None:
 
 def node_main(name: str, node_class: Callable[..., Any], table: Sequence[Any],
               argv: Sequence[str] | None, *, description: str,
-              extra_usage: Sequence[tuple[str, str]] = ()) -> int:
+              extra_usage: Sequence[tuple[str, str]] = (),
+              managed_class: Callable[..., Any] | None = None) -> int:
     """The ``main`` of a node that takes an optional SYSTEM argument: parse it (``--help``
     lists the node's settings, no DDS needed), start the node under ``rclpy.init``, spin it
-    until SIGINT/SIGTERM (or until its ``done``), destroy it and shut down. A node that
+    until SIGINT/SIGTERM (or until its ``done``), destroy it and shut down. With
+    ``managed_class``, ``--managed`` starts that (lifecycle) class instead. A node that
     cannot start (a bad parameter) says so in one line: exit status 2; one that ends
     ``failed``: 1."""
     import argparse
@@ -210,7 +212,14 @@ def node_main(name: str, node_class: Callable[..., Any], table: Sequence[Any],
                                      formatter_class=argparse.RawDescriptionHelpFormatter,
                                      epilog=usage(table, extra_usage))
     parser.add_argument('system', nargs='?', help='shortcut for -p system:=SYSTEM')
+    if managed_class is not None:
+        parser.add_argument('--managed', action='store_true',
+                            help='a managed (lifecycle) node: unconfigured until '
+                                 '`ros2 lifecycle set` (or a launch file) configures and '
+                                 'activates it')
     args = parser.parse_args(own)
+    if getattr(args, 'managed', False):
+        node_class = managed_class
     with ros_session(ros_args, program=name) as stop:
         try:
             node = node_class(args.system)

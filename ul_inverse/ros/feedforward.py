@@ -29,6 +29,7 @@ import numpy as np
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.lifecycle import LifecycleNodeMixin, TransitionCallbackReturn
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -61,18 +62,38 @@ def _ignore(event) -> None:
 
 
 class FeedforwardNode(Node):
-    """The feedforward (see the module docstring); ``system`` overrides the parameter."""
+    """The feedforward (see the module docstring); ``system`` overrides the parameter.
+    Unmanaged: configured and active from the start (:class:`ManagedFeedforwardNode`: the
+    lifecycle node)."""
+
+    managed = False
 
     def __init__(self, system: str | None = None):
         super().__init__('feedforward', parameter_overrides=msgs.system_override(system))
+        self.io_on, self.io_entities, self.action = False, [], None
+        if not self.managed:
+            self.configure_feedforward()
+            self.activate_feedforward()
+
+    def configure_feedforward(self) -> None:
+        """Parameters checked, the model built, its kernel compiled or loaded, the plan to
+        hold solved (raises with the reason if any of it cannot be done)."""
         model, values = declare_model(self)
         self.model = model
         self.problem = Problem(model, model_values(model, values))
-        p = self._declare_settings()
+        self.settings = p = self._declare_settings()
         self.sim = bool(self.get_parameter('use_sim_time').value)
         self._make_planner(p)
-        self._make_io(p)
+
+    def activate_feedforward(self) -> None:
+        """Subscribe and publish: goals, the clock or the control timer, status, the
+        action (the entities made here are destroyed by ``deactivate_feedforward``)."""
+        before = self._entities()
+        self.io_on = True
+        self._make_io(self.settings)
+        self.io_entities = [e for e in self._entities() if e not in before]
         self.publish_plan(self._now())
+        model = self.model
         motion = (f' moving at {np.round(self.planner.start_velocity, 6).tolist()}/s'
                   if self.planner.under_way else '')
         self.get_logger().info(
@@ -82,6 +103,30 @@ class FeedforwardNode(Node):
             f'{self.planner.config.horizon:g} s, realization {self.realization}, '
             f'{self._limits_phrase()}, '
             f'{"simulated time (answers every /clock tick)" if self.sim else "wall clock"}')
+
+    def deactivate_feedforward(self) -> None:
+        """Stop subscribing and publishing (the machine holds on its own; the plan is
+        kept: activating again continues it)."""
+        self.io_on = False
+        worker = getattr(self, 'worker', None)
+        if worker is not None and worker.is_alive():
+            self.jobs.put(('due',))
+            worker.join(timeout=5.0)
+        if self.action is not None:
+            self.action.server.destroy()
+            self.action = None
+        for e in self.io_entities:
+            kind = type(e).__name__
+            if kind == 'Publisher':
+                self.destroy_publisher(e)
+            elif kind == 'Subscription':
+                self.destroy_subscription(e)
+            elif kind == 'Timer':
+                self.destroy_timer(e)
+        self.io_entities = []
+
+    def _entities(self) -> list:
+        return [*self.publishers, *self.subscriptions, *self.timers]
 
     def _make_planner(self, p: dict) -> None:
         origin = p['time_origin']
@@ -199,7 +244,7 @@ class FeedforwardNode(Node):
 
     def _work(self) -> None:
         """The planner's thread (wall clock): replans and goals, one at a time."""
-        while rclpy.ok():
+        while rclpy.ok() and self.io_on:
             try:
                 job = self.jobs.get(timeout=self.goals.wait_time(time.monotonic(), 0.2))
             except queue.Empty:
@@ -421,7 +466,52 @@ class FeedforwardNode(Node):
         self.pub_status.publish(self.axis.ns(t), self.level, self.message, values)
 
 
+class ManagedFeedforwardNode(LifecycleNodeMixin, FeedforwardNode):
+    """The feedforward as a managed (lifecycle) node (``--managed``): unconfigured at
+    start; configure = parameters checked, the model built, the kernel compiled or
+    loaded, the hold solved; activate = subscribe and publish; deactivate = stop (the
+    machine holds); cleanup = model and plan dropped (the parameters stay: read-only)."""
+
+    managed = True
+
+    def __init__(self, system: str | None = None):
+        FeedforwardNode.__init__(self, system)
+        LifecycleNodeMixin.__init__(self, enable_communication_interface=True)
+
+    def on_configure(self, state) -> TransitionCallbackReturn:
+        return self._transition('configure', self.configure_feedforward)
+
+    def on_activate(self, state) -> TransitionCallbackReturn:
+        result = self._transition('activate', self.activate_feedforward)
+        return super().on_activate(state) if result == TransitionCallbackReturn.SUCCESS \
+            else result
+
+    def on_deactivate(self, state) -> TransitionCallbackReturn:
+        result = self._transition('deactivate', self.deactivate_feedforward)
+        return super().on_deactivate(state) if result == TransitionCallbackReturn.SUCCESS \
+            else result
+
+    def on_cleanup(self, state) -> TransitionCallbackReturn:
+        return self._transition('cleanup', self._drop)
+
+    def on_shutdown(self, state) -> TransitionCallbackReturn:
+        return self._transition('shutdown', self.deactivate_feedforward)
+
+    def _drop(self) -> None:
+        for name in ('planner', 'problem', 'model', 'settings'):
+            self.__dict__.pop(name, None)
+
+    def _transition(self, name: str, step) -> TransitionCallbackReturn:
+        try:
+            step()
+        except Exception as exc:        # one line with the reason, the node stays up
+            self.get_logger().error(f'{name} failed: {type(exc).__name__}: {exc}')
+            return TransitionCallbackReturn.FAILURE
+        self.get_logger().info(f'{name}: done')
+        return TransitionCallbackReturn.SUCCESS
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     return node_main('feedforward', FeedforwardNode, FEEDFORWARD, argv,
                      description='The feedforward node: inverse dynamics of the desired '
-                     'outputs, online.')
+                     'outputs, online.', managed_class=ManagedFeedforwardNode)

@@ -93,6 +93,8 @@ def _declare_typed(node, name: str, value: Any, desc: ParameterDescriptor) -> An
     """Declare ``name`` of type ``desc.type`` with ``value`` (a given override of a
     compatible type wins) and return the value. An empty list is declared as an empty
     array of that type (rclpy would infer a byte array from ``[]``)."""
+    if node.has_parameter(name):    # configured again (a lifecycle node): as declared
+        return node.get_parameter(name).value
     given = _given(node, name)
     if given is not None:
         value = _coerced(name, given, desc.type)
