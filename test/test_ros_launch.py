@@ -77,12 +77,19 @@ def test_the_launched_crane_loop_tracks_the_demo_goal(prefix, tmp_path, launch_a
     assert tr['rms'] <= RMS_MAX, tr['rms']
 
 
+def launch_feedforward(loop, prefix, *args: str, ready: str | None = 'holding'):
+    """``ros2 launch ul_inverse feedforward.launch.py system:=two_mass ARGS`` in ``loop``,
+    until its log shows ``ready``."""
+    loop.env.update(installed_env(prefix))
+    start(loop, 'launch', [ROS2, 'launch', 'ul_inverse', 'feedforward.launch.py',
+                           'system:=two_mass', *args])
+    if ready is not None:
+        assert loop.wait_for_log('launch', ready, 120), loop.tail('launch')
+
+
 def test_feedforward_launch_in_a_namespace(prefix, tmp_path):
     with Loop(tmp_path) as loop:
-        loop.env.update(installed_env(prefix))
-        start(loop, 'launch', [ROS2, 'launch', 'ul_inverse', 'feedforward.launch.py',
-                               'system:=two_mass', 'namespace:=crane'])
-        assert loop.wait_for_log('launch', 'holding', 120), loop.tail('launch')
+        launch_feedforward(loop, prefix, 'namespace:=crane')
         nodes = wait_until(lambda: '/crane/feedforward' in ros2(loop, 'node', 'list').stdout,
                            60)
         assert nodes
@@ -93,9 +100,7 @@ def test_feedforward_launch_in_a_namespace(prefix, tmp_path):
 def test_the_managed_feedforward_goes_through_its_lifecycle(prefix, tmp_path):
     """Started unconfigured by the launch file, driven with ``ros2 lifecycle set``."""
     with Loop(tmp_path) as loop:
-        loop.env.update(installed_env(prefix))
-        start(loop, 'launch', [ROS2, 'launch', 'ul_inverse', 'feedforward.launch.py',
-                               'system:=two_mass', 'managed:=true', 'autostart:=false'])
+        launch_feedforward(loop, prefix, 'managed:=true', 'autostart:=false', ready=None)
         assert wait_until(lambda: 'unconfigured' in ros2(loop, 'lifecycle', 'get',
                                                          '/feedforward').stdout, 90)
         assert '/feedforward/follow_outputs' not in ros2(loop, 'action', 'list').stdout
@@ -116,9 +121,6 @@ def test_the_managed_feedforward_goes_through_its_lifecycle(prefix, tmp_path):
 
 def test_the_managed_feedforward_autostarts_from_the_launch_file(prefix, tmp_path):
     with Loop(tmp_path) as loop:
-        loop.env.update(installed_env(prefix))
-        start(loop, 'launch', [ROS2, 'launch', 'ul_inverse', 'feedforward.launch.py',
-                               'system:=two_mass', 'managed:=true'])
-        assert loop.wait_for_log('launch', 'holding', 120), loop.tail('launch')
+        launch_feedforward(loop, prefix, 'managed:=true')
         assert wait_until(lambda: ros2(loop, 'lifecycle', 'get', '/feedforward').stdout
                           .startswith('active'), 60), loop.tail('launch')
