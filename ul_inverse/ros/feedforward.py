@@ -107,11 +107,7 @@ class FeedforwardNode(Node):
     def deactivate_feedforward(self) -> None:
         """Stop subscribing and publishing (the machine holds on its own; the plan is
         kept: activating again continues it)."""
-        self.io_on = False
-        worker = getattr(self, 'worker', None)
-        if worker is not None and worker.is_alive():
-            self.jobs.put(('due',))
-            worker.join(timeout=5.0)
+        self._stop_worker()
         if self.action is not None:
             self.action.server.destroy()
             self.action = None
@@ -124,6 +120,20 @@ class FeedforwardNode(Node):
             elif kind == 'Timer':
                 self.destroy_timer(e)
         self.io_entities = []
+
+    def _stop_worker(self) -> None:
+        """End the planner's thread (wall clock) after its current job."""
+        self.io_on = False
+        worker = getattr(self, 'worker', None)
+        if worker is not None and worker.is_alive():
+            self.jobs.put(('due',))
+            worker.join(timeout=5.0)
+
+    def destroy_node(self):
+        # first the planner's thread: a job still running would publish through
+        # destroyed publishers ("InvalidHandle: ... destruction was requested")
+        self._stop_worker()
+        return super().destroy_node()
 
     def _entities(self) -> list:
         return [*self.publishers, *self.subscriptions, *self.timers]
