@@ -25,6 +25,7 @@ ARGUMENTS = (
     ('namespace', '', 'namespace of the node'),
     ('managed', 'false', 'a managed (lifecycle) node'),
     ('autostart', 'true', 'managed: configure and activate it'),
+    ('end_launch', 'true', 'the launch ends when the feedforward ends'),
 )
 
 
@@ -41,8 +42,9 @@ def _node(context):
     files = [arg['params_file']] if arg['params_file'] else []
     common = dict(package='ul_inverse', executable='feedforward', name='feedforward',
                   namespace=arg['namespace'], output='screen', emulate_tty=True,
-                  parameters=[*files, {'system': arg['system'], 'use_sim_time': sim}],
-                  on_exit=Shutdown(reason='the feedforward ended'))
+                  parameters=[*files, {'system': arg['system'], 'use_sim_time': sim}])
+    if _truth(arg, 'end_launch'):
+        common['on_exit'] = Shutdown(reason='the feedforward ended')
     if not _truth(arg, 'managed'):
         return [Node(**common)]
     from launch.actions import EmitEvent, RegisterEventHandler

@@ -2,6 +2,7 @@
 
     ros2 launch ul_inverse loop.launch.py [system:=overhead_crane] [sim_time:=true]
         [mismatch:='{m: 110.0}'] [plant_params:=FILE] [params_file:=FILE] [namespace:=NS]
+        [managed:=false] [autostart:=true]
 
 - ``system``: a built-in system or a model file (both nodes).
 - ``sim_time``: true (default): the plant owns the clock (``/clock``, lockstep) and the
@@ -12,14 +13,20 @@
 - ``plant_params``: a ROS parameter file for the plant only (the same, from a file);
   ``params_file``: one for both nodes (e.g. ``config/<system>.yaml``).
 - ``namespace``: both nodes and their topics in it.
+- ``managed``, ``autostart``: the feedforward as a lifecycle node, configured and
+  activated by the launch (feedforward.launch.py, which this file includes).
 
 Goals: ``ros2 action send_goal <ns>/feedforward/follow_outputs ...``, or ``ros2 run
 ul_inverse goal SYSTEM --to ...`` (with ``--ros-args -r __ns:=<ns>``). The launch ends when
 the plant ends (``duration``). The XML version: loop.launch.xml.
 """
+from pathlib import Path
+
 import yaml
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction, Shutdown
+from launch.actions import (DeclareLaunchArgument, IncludeLaunchDescription, OpaqueFunction,
+                            Shutdown)
+from launch.launch_description_sources import PythonLaunchDescriptionSource
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
@@ -30,6 +37,8 @@ ARGUMENTS = (
     ('plant_params', '', 'a ROS parameter file for the plant (empty: none)'),
     ('params_file', '', 'a ROS parameter file for both nodes (empty: none)'),
     ('namespace', '', 'namespace of both nodes'),
+    ('managed', 'false', 'the feedforward as a managed (lifecycle) node'),
+    ('autostart', 'true', 'managed: configure and activate it'),
 )
 
 
@@ -47,11 +56,14 @@ def _nodes(context):
     if not isinstance(mismatch, dict):
         raise ValueError(f"mismatch must be a YAML mapping such as '{{m: 110.0}}', got "
                          f"{arg['mismatch']!r}")
-    both = [arg['params_file']] if arg['params_file'] else []
+    both = [arg['params_file']] if arg['params_file'] else []   # (and the feedforward's)
     plant_files = [arg['plant_params']] if arg['plant_params'] else []
-    feedforward = Node(package='ul_inverse', executable='feedforward', name='feedforward',
-                       namespace=arg['namespace'], output='screen', emulate_tty=True,
-                       parameters=[*both, {'system': arg['system'], 'use_sim_time': sim}])
+    feedforward = IncludeLaunchDescription(
+        PythonLaunchDescriptionSource(str(Path(__file__).with_name('feedforward.launch.py'))),
+        launch_arguments={'system': arg['system'], 'use_sim_time': str(sim).lower(),
+                          'params_file': arg['params_file'], 'namespace': arg['namespace'],
+                          'managed': arg['managed'], 'autostart': arg['autostart'],
+                          'end_launch': 'false'}.items())     # (the plant ends it)
     plant = Node(package='ul_inverse', executable='plant', name='plant',
                  namespace=arg['namespace'], output='screen', emulate_tty=True,
                  parameters=[*both, *plant_files, {'system': arg['system'], 'sim_time': sim},

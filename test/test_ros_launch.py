@@ -1,5 +1,6 @@
 """The launch files, run with the real ``ros2 launch`` from a colcon-built workspace: the
-crane loop launched from loop.launch.py (the plant's mismatch inline) and from
+crane loop launched from loop.launch.py (the plant's mismatch inline, the feedforward
+managed and brought up by the launch) and from
 loop.launch.xml (from a parameter file) tracks the demo's goal as the demo does (RMS <=
 1 cm after 2 s); feedforward.launch.py brings the feedforward up in a namespace."""
 import pytest
@@ -59,7 +60,7 @@ def crane_run(prefix, folder, launch_args):
 def _py_args(plant, folder):
     inline = '{' + ', '.join(f'{k}: {v!r}' for k, v in plant.items()) + '}'
     return ['loop.launch.py', 'system:=overhead_crane', 'sim_time:=true',
-            f'mismatch:={inline}']
+            f'mismatch:={inline}', 'managed:=true']     # (brought up by the launch)
 
 
 def _xml_args(plant, folder):

@@ -63,6 +63,9 @@ def test_a_model_parameter_set_at_run_time_is_refused_with_the_reason(nodes, val
 
 
 def test_settings_are_refused_too(nodes):
+    out = ros2(nodes, 'param', 'set', '/crane/ff1', 'use_sim_time', 'true')
+    said = out.stdout + out.stderr
+    assert 'Setting parameter failed' in said and 'read at start' in said, out
     for name, value in (('splice_lead', '0.5'), ('transition_time', '3.0')):
         out = ros2(nodes, 'param', 'set', '/crane/ff1', name, value)
         assert 'Setting parameter failed' in out.stdout + out.stderr, (name, out)

@@ -47,7 +47,7 @@ from ..loop.settings import FEEDFORWARD
 from . import follow
 from . import messages as msgs
 from .common import node_main
-from .params import declare_model, declare_settings, model_values
+from .params import declare_model, declare_settings, model_values, refuse_changes
 
 SEEN = 32          # goals remembered to take a goal arriving on both readers once
 GOAL_POLL_S = 0.02 # s (wall): how often a goal held back by min_goal_interval is looked at
@@ -71,6 +71,7 @@ class FeedforwardNode(Node):
     def __init__(self, system: str | None = None):
         super().__init__('feedforward', parameter_overrides=msgs.system_override(system))
         self.io_on, self.io_entities, self.action = False, [], None
+        refuse_changes(self)
         if not self.managed:
             self.configure_feedforward()
             self.activate_feedforward()

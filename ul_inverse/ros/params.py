@@ -213,3 +213,19 @@ def model_values(model: Model, overrides: dict[str, Any]) -> dict[str, Any]:
 
 def float_list(value: Sequence[Any]) -> list[float]:
     return [float(x) for x in value]
+
+
+def refuse_changes(node, names: Sequence[str] = ('use_sim_time',)) -> None:
+    """Refuse, with the reason, run-time changes of parameters that rclpy declares itself
+    (writable there) but that the node reads only at start: ``use_sim_time`` (the node's
+    clock and timers are set up for one time source)."""
+    from rcl_interfaces.msg import SetParametersResult
+
+    def check(params):
+        for p in params:
+            if p.name in names:
+                return SetParametersResult(successful=False, reason=(
+                    f'{p.name} is read at start only (the node keeps time on one clock): '
+                    f'restart the node with -p {p.name}:=...'))
+        return SetParametersResult(successful=True)
+    node.add_on_set_parameters_callback(check)

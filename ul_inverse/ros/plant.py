@@ -41,7 +41,8 @@ from ..loop.simulation import PlanTable, PlantSim, initial_state
 from ..paths import config_dir
 from . import messages as msgs
 from .common import node_main
-from .params import declare, declare_model, declare_settings, float_list, model_values
+from .params import (declare, declare_model, declare_settings, float_list, model_values,
+                     refuse_changes)
 
 RESEND_S = 0.2      # s (wall): a tick not answered by then is sent again
 CATCH_UP_S = 0.05   # s (wall): longest catch-up of the wall-clock timer in one call
@@ -54,6 +55,7 @@ class PlantNode(Node):
 
     def __init__(self, system: str | None = None):
         super().__init__('plant', parameter_overrides=msgs.system_override(system))
+        refuse_changes(self)
         model, values = declare_model(self, plant=True)
         self.model = model
         self.problem = Problem(model, model_values(model, values))
