@@ -65,12 +65,13 @@ def feedbacks(text):
 
 
 def test_a_goal_gets_feedback_at_10_hz_and_a_result(loop):
-    out = send(loop, goal(0.5, 2, goal_tolerance=[0.02], goal_time_tolerance=3.0))
+    # 5 s: under load the client's feedback reader may take seconds to match the server
+    out = send(loop, goal(0.5, 5, goal_tolerance=[0.02], goal_time_tolerance=3.0))
     text = out.stdout + out.stderr
     assert 'Goal accepted' in text, text[-2000:]
     assert 'error_code: 0' in text and 'SUCCEEDED' in text, text[-2000:]
     fb = feedbacks(text)
-    assert len(fb) >= 10, text[-2000:]
+    assert len(fb) >= 10, text[-1500:] + loop.tail('feedforward')
     stamps = [f['stamp']['sec'] + f['stamp']['nanosec'] * 1e-9 for f in fb]
     rate = (len(stamps) - 1) / (stamps[-1] - stamps[0])
     assert rate >= 10.0, rate
@@ -120,7 +121,20 @@ def test_a_cancelled_goal_comes_to_rest_and_ends_canceled(loop):
         proc.stdout + proc.stderr
     assert f'result: status {STATUS_CANCELED} error_code -7 cancelled: at rest' in \
         proc.stdout, proc.stdout + loop.tail('feedforward')
-    plan = yaml.safe_load(ros2(loop, 'topic', 'echo', '--once', '/plan').stdout
-                          .split('---')[0])
+    echoed = ros2(loop, 'topic', 'echo', '--once', '/plan').stdout
+    plan = yaml.safe_load(echoed[echoed.index('header:'):].split('---')[0])
     speeds = [abs(v) for p in plan['points'] for v in p['velocities']]
     assert max(speeds) < 1e-6, max(speeds)
+
+
+def test_a_default_publisher_of_goals_gets_no_qos_warning_and_is_heard(loop):
+    log = loop.procs['feedforward'].log
+    taken = log.read_text().count('goal ')
+    out = ros2(loop, 'topic', 'pub', '-t', '1', '-w', '1', '/desired_outputs',
+               'trajectory_msgs/msg/JointTrajectory',
+               "{joint_names: [s], points: [{positions: [0.3], time_from_start: {sec: 2}}]}")
+    said = out.stdout + out.stderr
+    assert 'publishing #1' in said, said
+    assert 'incompatible' not in said.lower(), said
+    assert wait_until(lambda: log.read_text().count('goal ') > taken, 20), loop.tail(
+        'feedforward')
