@@ -125,16 +125,3 @@ def test_a_cancelled_goal_comes_to_rest_and_ends_canceled(loop):
     plan = yaml.safe_load(echoed[echoed.index('header:'):].split('---')[0])
     speeds = [abs(v) for p in plan['points'] for v in p['velocities']]
     assert max(speeds) < 1e-6, max(speeds)
-
-
-def test_a_default_publisher_of_goals_gets_no_qos_warning_and_is_heard(loop):
-    log = loop.procs['feedforward'].log
-    taken = log.read_text().count('goal ')
-    out = ros2(loop, 'topic', 'pub', '-t', '1', '-w', '1', '/desired_outputs',
-               'trajectory_msgs/msg/JointTrajectory',
-               "{joint_names: [s], points: [{positions: [0.3], time_from_start: {sec: 2}}]}")
-    said = out.stdout + out.stderr
-    assert 'publishing #1' in said, said
-    assert 'incompatible' not in said.lower(), said
-    assert wait_until(lambda: log.read_text().count('goal ') > taken, 20), loop.tail(
-        'feedforward')

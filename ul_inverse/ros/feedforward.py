@@ -28,6 +28,7 @@ from typing import Sequence
 import numpy as np
 import rclpy
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.lifecycle import LifecycleNodeMixin, TransitionCallbackReturn
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -48,11 +49,16 @@ from . import messages as msgs
 from .common import node_main
 from .params import declare_model, declare_settings, model_values, refuse_changes
 
-SEEN = 32          # goals remembered to take a sample once
+SEEN = 32          # goals remembered to take a goal arriving on both readers once
 GOAL_POLL_S = 0.02 # s (wall): how often a goal held back by min_goal_interval is looked at
 REFUSAL_STATUS_S = 0.05  # s (wall): refusals closer than this share one status message
 REFUSAL_LOG_S = 1.0      # s (wall): refusals closer than this to a logged one: counted only
 GIL_SWITCH_S = 0.0005    # s: how soon the control timer gets the interpreter back
+
+
+def _ignore(event) -> None:
+    """A volatile sender does not match the transient-local reader (the other one takes its
+    goals): no warning."""
 
 
 class FeedforwardNode(Node):
@@ -183,13 +189,17 @@ class FeedforwardNode(Node):
         self.pub_control_plan = self.create_publisher(JointTrajectory, 'control_plan',
                                                       latched)
         self.pub_status = msgs.StatusPublisher(self, self.model.name)  # ~/status, /diagnostics
-        # goals: one volatile reader, so that any sender matches it (a transient-local
-        # reader beside it made every default publisher warn of incompatible QoS); a
-        # sample lost to discovery lag is sent again by ``ul-inverse goal`` (goal.py)
+        # goals: a volatile reader for any sender, and a transient-local one that also
+        # gets what a latched sender (ul-inverse goal) published before this node had
+        # matched it (discovery can lag by seconds); a goal coming in on both readers
+        # is taken once (same content and source time)
         self.seen: list[tuple[str, int]] = []
-        self.create_subscription(JointTrajectory, 'desired_outputs', self.on_goal,
-                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                                            durability=DurabilityPolicy.VOLATILE))
+        for durability in (DurabilityPolicy.VOLATILE, DurabilityPolicy.TRANSIENT_LOCAL):
+            qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=durability)
+            self.create_subscription(
+                JointTrajectory, 'desired_outputs', self.on_goal, qos,
+                event_callbacks=SubscriptionEventCallbacks(incompatible_qos=_ignore))
         if self.sim:
             self.create_subscription(ClockMsg, '/clock', self.on_clock,
                                      QoSProfile(depth=10,

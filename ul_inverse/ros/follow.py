@@ -8,7 +8,8 @@ Like control_msgs/FollowJointTrajectory, for the model's outputs:
   node's log, ``~/status`` and ``/diagnostics`` (the action protocol's answer has no room for
   it); an accepted goal is in the plan already.
 - **Feedback** at ``FEEDBACK_HZ`` (wall clock): the outputs desired by the plan, the
-  measured ones (topic ``outputs``; empty until one arrives) and their difference, at the
+  measured ones (topic ``outputs``, subscribed while a goal runs; empty until one
+  arrives) and their difference, at the
   stamp of the measurement (else at the plan's time), and the time from the goal's first
   point and to its end.
 - **Result** (``error_code``, ``error_string``): SUCCESSFUL once the plan's time passes the
@@ -76,7 +77,7 @@ class FollowOutputsServer:
         self.running: dict[bytes, Running] = {}
         self.finished: dict[bytes, Running] = {}
         self.actual: tuple[float, np.ndarray] | None = None     # (t, outputs) measured
-        node.create_subscription(JointState, 'outputs', self.on_outputs, 10)
+        self.outputs_sub = None     # subscribed while goals run (200 Hz from the plant)
         self.server = ActionServer(node, action_type, '~/follow_outputs',
                                    execute_callback=self.on_execute,
                                    goal_callback=self.on_goal,
@@ -120,6 +121,9 @@ class FollowOutputsServer:
         run = self.pending.pop(id(handle.request))
         run.handle = handle
         self.running[bytes(handle.goal_id.uuid)] = run
+        if self.outputs_sub is None:
+            self.outputs_sub = self.node.create_subscription(JointState, 'outputs',
+                                                             self.on_outputs, 10)
         self.node.get_logger().info(f'action goal {run.digest} accepted: ends at '
                                     f't={run.t_end:.6g} s')
 
@@ -168,6 +172,9 @@ class FollowOutputsServer:
                 else:
                     self.node.get_logger().warning(f'action goal {run.digest}: {text}')
                 run.handle.execute(self.on_execute)
+        if not self.running and not self.pending and self.outputs_sub is not None:
+            self.node.destroy_subscription(self.outputs_sub)
+            self.outputs_sub, self.actual = None, None
 
     # --- the checks ---------------------------------------------------------------------
     def _tolerance(self, values, name: str) -> np.ndarray | None:

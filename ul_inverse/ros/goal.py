@@ -12,9 +12,7 @@ seconds, simulated time under sim time): the goal starts then, which makes runs 
 without it the stamp is 0, "start now".
 
 The message is published reliable and transient-local once a feedforward has subscribed
-(within --timeout), so a late reader (a recorder) still gets it; should the feedforward's
-status, a second after the send, count no more goals than before it (its reader had not
-matched this publisher yet), it is sent again (up to 3 times). The command
+(within --timeout), so a feedforward started a little later still gets it. The command
 exits when the feedforward's status names the goal as accepted (exit 0) or refused (exit
 1, with the reason), plus --linger seconds for late latched subscribers (recorders); with
 no answer it exits 0 after --linger, or with --wait 1 after --timeout.
@@ -32,8 +30,6 @@ PROG = 'ul-inverse goal'
 FEEDFORWARD_NODE = 'feedforward'   # the node whose subscription the goal waits for
 MATCH_SETTLE = 0.5                 # s after the match before publishing (see main)
 LINGER = 3.0                       # s to wait for the answer, then to stay (see --linger)
-RESEND_S = 1.0                     # s: a status this much after the send that has not
-RESENDS = 3                        # counted the goal: it is sent again (so many times)
 
 
 def parse(argv: Sequence[str]) -> argparse.Namespace:
@@ -136,27 +132,11 @@ def _send(args, names, t, y, yd, ydd, stop) -> int:
                             stamp_ns_=0 if args.at is None else int(round(args.at * 1e9)))
         digest = msgs.goal_digest(msg)
 
-        seen = {}      # the feedforward's goals_received: before the send; the latest
-
         def on_status(status):
             values = msgs.status_values(status)
-            count = values.get('goals_received')
-            if count is not None and count.isdigit():
-                if not sent:
-                    seen['before'] = int(count)
-                seen['latest'] = (int(count), time.monotonic())
             if sent and values.get('goal') == digest and values.get('goal_status') in ('accepted',
                                                                               'refused'):
                 answer.update(values)
-
-        def missed() -> bool:
-            """A status sent well after our sample (RESEND_S) counts no goal more than
-            before it: the feedforward's reader had not matched this publisher yet
-            (discovery is not symmetric) and the sample is lost to it."""
-            if 'before' not in seen or 'latest' not in seen:
-                return False
-            count, at = seen['latest']
-            return count == seen['before'] and at - sent[-1] > RESEND_S
 
         # the feedforward's (latched) status names the goal once it has taken or refused it
         node.create_subscription(DiagnosticArray, 'feedforward/status', on_status,
@@ -188,15 +168,7 @@ def _send(args, names, t, y, yd, ydd, stop) -> int:
         print(f'{PROG}: sent goal {digest} ({len(t)} points, {t[-1]:g} s) to '
               f'{pub.topic_name}', file=sys.stderr)
         wait = max(deadline - time.monotonic(), 1.0) if args.wait else args.linger
-        end = time.monotonic() + wait
-        spin_until(wait, lambda: bool(answer) or missed())
-        while not answer and missed() and len(sent) <= RESENDS and time.monotonic() < end:
-            print(f'{PROG}: the feedforward has not seen goal {digest}: sending it again',
-                  file=sys.stderr)
-            pub.publish(msg)
-            sent.append(time.monotonic())
-            spin_until(end - time.monotonic(), lambda: bool(answer) or missed())
-        if not answer:
+        if not spin_until(wait, lambda: bool(answer)):
             if args.wait:
                 print(f'{PROG}: no answer from the feedforward within {args.timeout:g} s',
                       file=sys.stderr)

@@ -45,7 +45,6 @@ from .params import (declare, declare_model, declare_settings, float_list, model
                      refuse_changes)
 
 RESEND_S = 0.2      # s (wall): a tick not answered by then is sent again
-CATCH_UP_S = 0.05   # s (wall): longest catch-up of the wall-clock timer in one call
 GAINS_USAGE = (('gains.<input>.<name>', '[kp, kd] of an input on a coordinate or output '
                 '(defaults: config/gains/<system>.yaml)'),)
 
@@ -335,12 +334,8 @@ class PlantNode(Node):
             self.advance()
 
     def on_wall_timer(self) -> None:
-        """Catch up with the wall clock, for at most CATCH_UP_S (wall) per call: a plant
-        slower than real time still answers services and signals in between."""
         now = self.get_clock().now().nanoseconds
-        until = time.monotonic() + CATCH_UP_S
-        while not self.done and self.t_ns + self.period_ns <= now and \
-                time.monotonic() < until:
+        while not self.done and self.t_ns + self.period_ns <= now:
             self.advance()
 
     # --- simulation -----------------------------------------------------------------
