@@ -26,7 +26,7 @@ def nodes(tmp_path_factory):
                           '-p', 'horizon:=1.5', '-p', 'm:=110'])
         loop.start('plant', ['plant', 'overhead_crane', '--ros-args', '--params-file',
                              str(cfg / 'gains' / 'overhead_crane.yaml'), '-p',
-                             'gains.F1.s1:=[1, 2]'])
+                             'gains.F1.s1:=[1, 2]', '-p', 'visualization:=false'])
         for name, text in (('ff', 'holding'), ('plant', 'start at outputs')):
             assert loop.wait_for_log(name, text, 120), loop.tail(name)
         yield loop
