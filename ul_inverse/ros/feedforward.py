@@ -2,7 +2,10 @@
 
 Subscribes ``desired_outputs`` (trajectory_msgs/JointTrajectory with the model's output
 names; header.stamp 0 means now); publishes ``control`` (u_d now), ``predicted_state``
-(q_d, v_d now), ``plan`` and ``control_plan`` (the window ahead) and ``feedforward/status``.
+(q_d, v_d now), ``plan`` and ``control_plan`` (the window ahead), and its status on
+``~/status`` (latched; ``feedforward/status`` under the default name) and ``/diagnostics``.
+Goals also come as the action ``~/follow_outputs`` (:mod:`ul_inverse.ros.follow`:
+accepted or rejected at once, feedback, a result; it reads the plant's ``outputs``).
 Every message is stamped with the time it is planned for. The planning itself lives in
 :mod:`ul_inverse.loop.planner` (no ROS there); this node converts messages and keeps time.
 
@@ -24,9 +27,9 @@ from typing import Sequence
 
 import numpy as np
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.lifecycle import LifecycleNodeMixin, TransitionCallbackReturn
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -41,9 +44,10 @@ from ..loop.goal_limits import node_limits, with_reserve
 from ..loop.goals import GoalError, check_goal
 from ..loop.planner import Planner, PlannerConfig
 from ..loop.settings import FEEDFORWARD
+from . import follow
 from . import messages as msgs
 from .common import node_main
-from .params import declare_model, declare_settings, model_values
+from .params import declare_model, declare_settings, model_values, refuse_changes
 
 SEEN = 32          # goals remembered to take a goal arriving on both readers once
 GOAL_POLL_S = 0.02 # s (wall): how often a goal held back by min_goal_interval is looked at
@@ -58,18 +62,39 @@ def _ignore(event) -> None:
 
 
 class FeedforwardNode(Node):
-    """The feedforward (see the module docstring); ``system`` overrides the parameter."""
+    """The feedforward (see the module docstring); ``system`` overrides the parameter.
+    Unmanaged: configured and active from the start (:class:`ManagedFeedforwardNode`: the
+    lifecycle node)."""
+
+    managed = False
 
     def __init__(self, system: str | None = None):
         super().__init__('feedforward', parameter_overrides=msgs.system_override(system))
+        self.io_on, self.io_entities, self.action = False, [], None
+        refuse_changes(self)
+        if not self.managed:
+            self.configure_feedforward()
+            self.activate_feedforward()
+
+    def configure_feedforward(self) -> None:
+        """Parameters checked, the model built, its kernel compiled or loaded, the plan to
+        hold solved (raises with the reason if any of it cannot be done)."""
         model, values = declare_model(self)
         self.model = model
         self.problem = Problem(model, model_values(model, values))
-        p = self._declare_settings()
+        self.settings = p = self._declare_settings()
         self.sim = bool(self.get_parameter('use_sim_time').value)
         self._make_planner(p)
-        self._make_io(p)
+
+    def activate_feedforward(self) -> None:
+        """Subscribe and publish: goals, the clock or the control timer, status, the
+        action (the entities made here are destroyed by ``deactivate_feedforward``)."""
+        before = self._entities()
+        self.io_on = True
+        self._make_io(self.settings)
+        self.io_entities = [e for e in self._entities() if e not in before]
         self.publish_plan(self._now())
+        model = self.model
         motion = (f' moving at {np.round(self.planner.start_velocity, 6).tolist()}/s'
                   if self.planner.under_way else '')
         self.get_logger().info(
@@ -79,6 +104,40 @@ class FeedforwardNode(Node):
             f'{self.planner.config.horizon:g} s, realization {self.realization}, '
             f'{self._limits_phrase()}, '
             f'{"simulated time (answers every /clock tick)" if self.sim else "wall clock"}')
+
+    def deactivate_feedforward(self) -> None:
+        """Stop subscribing and publishing (the machine holds on its own; the plan is
+        kept: activating again continues it)."""
+        self._stop_worker()
+        if self.action is not None:
+            self.action.server.destroy()
+            self.action = None
+        for e in self.io_entities:
+            kind = type(e).__name__
+            if kind == 'Publisher':
+                self.destroy_publisher(e)
+            elif kind == 'Subscription':
+                self.destroy_subscription(e)
+            elif kind == 'Timer':
+                self.destroy_timer(e)
+        self.io_entities = []
+
+    def _stop_worker(self) -> None:
+        """End the planner's thread (wall clock) after its current job."""
+        self.io_on = False
+        worker = getattr(self, 'worker', None)
+        if worker is not None and worker.is_alive():
+            self.jobs.put(('due',))
+            worker.join(timeout=5.0)
+
+    def destroy_node(self):
+        # first the planner's thread: a job still running would publish through
+        # destroyed publishers ("InvalidHandle: ... destruction was requested")
+        self._stop_worker()
+        return super().destroy_node()
+
+    def _entities(self) -> list:
+        return [*self.publishers, *self.subscriptions, *self.timers]
 
     def _make_planner(self, p: dict) -> None:
         origin = p['time_origin']
@@ -121,6 +180,7 @@ class FeedforwardNode(Node):
                 f'(retime {"on" if cfg.retime else "off"})')
 
     def _make_io(self, p: dict) -> None:
+        self.plan_lock = threading.RLock()      # the planner: its thread and the action's
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.pub_control = self.create_publisher(JointState, 'control', 10)
@@ -128,8 +188,7 @@ class FeedforwardNode(Node):
         self.pub_plan = self.create_publisher(JointTrajectory, 'plan', latched)
         self.pub_control_plan = self.create_publisher(JointTrajectory, 'control_plan',
                                                       latched)
-        self.pub_status = self.create_publisher(DiagnosticArray, 'feedforward/status',
-                                                latched)
+        self.pub_status = msgs.StatusPublisher(self, self.model.name)  # ~/status, /diagnostics
         # goals: a volatile reader for any sender, and a transient-local one that also
         # gets what a latched sender (ul-inverse goal) published before this node had
         # matched it (discovery can lag by seconds); a goal coming in on both readers
@@ -155,6 +214,14 @@ class FeedforwardNode(Node):
             self.worker = threading.Thread(target=self._work, name='planner', daemon=True)
             self.worker.start()
             self.create_timer(1.0 / p['publish_rate'], self.on_timer)
+        self.action = None
+        action_type = follow.interface()
+        if action_type is None:
+            self.get_logger().warning('no action ~/follow_outputs: ul_inverse_interfaces '
+                                      'is not installed (./setup.sh builds it); goals on '
+                                      'desired_outputs only')
+        else:
+            self.action = follow.FollowOutputsServer(self, action_type)
         self.create_timer(1.0 / p['status_rate'], self.on_status_timer,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.create_timer(GOAL_POLL_S, self.on_goal_timer,
@@ -188,19 +255,21 @@ class FeedforwardNode(Node):
 
     def _work(self) -> None:
         """The planner's thread (wall clock): replans and goals, one at a time."""
-        while rclpy.ok():
+        while rclpy.ok() and self.io_on:
             try:
                 job = self.jobs.get(timeout=self.goals.wait_time(time.monotonic(), 0.2))
             except queue.Empty:
                 job = ('due',)
             try:
-                if job[0] == 'replan':
-                    self.replan(job[1])
-                self._solve_due()       # the newest of the goals taken so far
+                with self.plan_lock:    # (the action's goals are solved in its callback)
+                    if job[0] == 'replan':
+                        self.replan(job[1])
+                    self._solve_due()       # the newest of the goals taken so far
             except Exception as exc:        # keep planning; say what happened
                 self.level, self.message = 'error', f'{type(exc).__name__}: {exc}'
                 self.get_logger().error(self.message)
-            self.snap = self.planner.snapshot()
+            with self.plan_lock:
+                self.snap = self.planner.snapshot()
 
     def tick(self, t: float) -> None:
         if t >= self.next_replan - 1e-9:
@@ -279,13 +348,23 @@ class FeedforwardNode(Node):
     def _solve_goal(self, item) -> None:
         digest, received = item.tag
         try:
-            fitted = self.planner.fit(item.goal)    # retimed to the limits (retime:=true)
-            t = self.last_tick if (self.sim and self.last_tick is not None) else self._now()
-            report = self.planner.submit(fitted.goal, t, note=fitted.note)
+            self.accept_goal(item.goal, digest, received)
         except GoalError as exc:
             self._refused(digest, exc)
-            return
-        self.publish_plan(t)
+
+    def accept_goal(self, goal, digest: str, received: float | None = None):
+        """Fit and splice ``goal`` into the plan now (GoalError if refused: the plan stays);
+        the plan and the status published, a running action goal preempted. The report."""
+        received = time.perf_counter() if received is None else received
+        with self.plan_lock:
+            fitted = self.planner.fit(goal)     # retimed to the limits (retime:=true)
+            t = self.plan_time()
+            report = self.planner.submit(fitted.goal, t, note=fitted.note)
+            self.publish_plan(t)
+            if not self.sim:
+                self.snap = self.planner.snapshot()
+        if self.action is not None:
+            self.action.preempt(digest)
         latency = 1e3 * (time.perf_counter() - received)
         self.goal_info.update(goal=digest, goal_status='accepted', goal_note=report.note,
                               goal_latency_ms=latency, goal_t_splice=report.t_splice,
@@ -300,6 +379,42 @@ class FeedforwardNode(Node):
         self.get_logger().info(self.message + f' (checked {report.check.steps} steps in '
                                f'{1e3 * report.check.solve_time:.1f} ms)')
         self.publish_status()
+        return report
+
+    def refuse(self, digest: str, exc: Exception) -> None:
+        """A goal refused (logged, in the status)."""
+        self._refused(digest, exc)
+
+    def plan_time(self) -> float:
+        """The plan's present: the last /clock tick under use_sim_time, else now."""
+        return self.last_tick if (self.sim and self.last_tick is not None) else self._now()
+
+    def desired_outputs(self, t: float) -> np.ndarray | None:
+        """The plan's outputs at ``t`` (the grid time at or before it), None off the plan."""
+        if self.sim:
+            k = self.planner.grid_floor(t)
+            z = self.planner.row(k) if self.planner.k_root - 8 <= k <= self.planner.k_last \
+                else None
+        else:
+            k0, rows = self.snap
+            k = int(math.floor(t / self.planner.dt + 1e-6))
+            z = rows[k - k0] if 0 <= k - k0 < len(rows) else None
+        if z is None or not np.all(np.isfinite(z)):
+            return None
+        return np.asarray(self.problem.Phi(z[self.problem.sym.layout.q]), dtype=float)
+
+    def stop_motion(self, t: float, digest: str) -> float:
+        """Stop along a stop that solves (a cancelled action goal); when it is at rest."""
+        with self.plan_lock:
+            t_end = self.planner.stop(t)
+            self.publish_plan(t)
+            if not self.sim:
+                self.snap = self.planner.snapshot()
+        self.level, self.message = 'ok', f'goal {digest} cancelled: at rest from ' \
+            f't={t_end:.6g} s'
+        self.get_logger().info(self.message)
+        self.publish_status()
+        return t_end
 
     def replan(self, t: float) -> None:
         report = self.planner.replan(t)
@@ -359,12 +474,55 @@ class FeedforwardNode(Node):
         if w is not None:
             values['last_window_steps'] = w.steps
             values['last_window_us_per_step'] = w.us_per_step
-        self.pub_status.publish(msgs.status_msg(self.axis.ns(t), f'feedforward: '
-                                                f'{self.model.name}', self.level,
-                                                self.message, values))
+        self.pub_status.publish(self.axis.ns(t), self.level, self.message, values)
+
+
+class ManagedFeedforwardNode(LifecycleNodeMixin, FeedforwardNode):
+    """The feedforward as a managed (lifecycle) node (``--managed``): unconfigured at
+    start; configure = parameters checked, the model built, the kernel compiled or
+    loaded, the hold solved; activate = subscribe and publish; deactivate = stop (the
+    machine holds); cleanup = model and plan dropped (the parameters stay: read-only)."""
+
+    managed = True
+
+    def __init__(self, system: str | None = None):
+        FeedforwardNode.__init__(self, system)
+        LifecycleNodeMixin.__init__(self, enable_communication_interface=True)
+
+    def on_configure(self, state) -> TransitionCallbackReturn:
+        return self._transition('configure', self.configure_feedforward)
+
+    def on_activate(self, state) -> TransitionCallbackReturn:
+        result = self._transition('activate', self.activate_feedforward)
+        return super().on_activate(state) if result == TransitionCallbackReturn.SUCCESS \
+            else result
+
+    def on_deactivate(self, state) -> TransitionCallbackReturn:
+        result = self._transition('deactivate', self.deactivate_feedforward)
+        return super().on_deactivate(state) if result == TransitionCallbackReturn.SUCCESS \
+            else result
+
+    def on_cleanup(self, state) -> TransitionCallbackReturn:
+        return self._transition('cleanup', self._drop)
+
+    def on_shutdown(self, state) -> TransitionCallbackReturn:
+        return self._transition('shutdown', self.deactivate_feedforward)
+
+    def _drop(self) -> None:
+        for name in ('planner', 'problem', 'model', 'settings'):
+            self.__dict__.pop(name, None)
+
+    def _transition(self, name: str, step) -> TransitionCallbackReturn:
+        try:
+            step()
+        except Exception as exc:        # one line with the reason, the node stays up
+            self.get_logger().error(f'{name} failed: {type(exc).__name__}: {exc}')
+            return TransitionCallbackReturn.FAILURE
+        self.get_logger().info(f'{name}: done')
+        return TransitionCallbackReturn.SUCCESS
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     return node_main('feedforward', FeedforwardNode, FEEDFORWARD, argv,
                      description='The feedforward node: inverse dynamics of the desired '
-                     'outputs, online.')
+                     'outputs, online.', managed_class=ManagedFeedforwardNode)

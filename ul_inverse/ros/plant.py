@@ -3,12 +3,13 @@
 Integrates the model's forward dynamics M v' = Q (RK4 at ``rate``) with its own parameter
 set (so a model mismatch can be set: ``-p m:=110.0``), or with ``engine:=mujoco`` the
 machine's URDF (or ``mjcf``) in MuJoCo (:mod:`ul_inverse.loop.mujoco_plant`), under
-u = u_ff + feedback (``config/gains.yaml``, ``gains.<input>.<name>:=[kp, kd]``). u_ff, q_d,
-v_d are the feedforward's ``control_plan``/``plan`` interpolated at the plant's time
-(falling back to the latest ``control``/``predicted_state``). Publishes ``joint_states``,
-``outputs``, ``applied_control`` every ``step_period``, ``visualization`` (the machine,
-drawn by :mod:`ul_inverse.ros.markers`), ``/clock`` with ``sim_time``, and ``plant/status``
-(controls received, how late they came, steps without a plan: :mod:`ul_inverse.loop.latency`).
+u = u_ff + feedback (``config/gains/<system>.yaml``, ``gains.<input>.<name>:=[kp, kd]``).
+u_ff, q_d, v_d are the feedforward's ``control_plan``/``plan`` interpolated at the plant's
+time (falling back to the latest ``control``/``predicted_state``). Publishes
+``joint_states``, ``outputs``, ``applied_control`` every ``step_period``, ``visualization``
+(the machine, drawn by :mod:`ul_inverse.ros.markers`), ``/clock`` with ``sim_time``, and
+its status on ``~/status`` (``plant/status``) and ``/diagnostics`` (controls received, how
+late they came, steps without a plan: :mod:`ul_inverse.loop.latency`).
 
 Simulated time (``sim_time:=true``): the plant owns the clock. It publishes /clock(t),
 waits until the feedforward has answered for t (a ``control`` stamped after the previous
@@ -43,11 +44,12 @@ from ..loop.simulation import PlanTable, PlantSim, initial_state
 from ..paths import config_dir
 from . import messages as msgs
 from .common import node_main
-from .params import declare, declare_model, declare_settings, float_list, model_values
+from .params import (declare, declare_model, declare_settings, float_list, model_values,
+                     refuse_changes)
 
 RESEND_S = 0.2      # s (wall): a tick not answered by then is sent again
 GAINS_USAGE = (('gains.<input>.<name>', '[kp, kd] of an input on a coordinate or output '
-                '(defaults: config/gains.yaml)'),)
+                '(defaults: config/gains/<system>.yaml)'),)
 
 
 class PlantNode(Node):
@@ -55,6 +57,7 @@ class PlantNode(Node):
 
     def __init__(self, system: str | None = None):
         super().__init__('plant', parameter_overrides=msgs.system_override(system))
+        refuse_changes(self)
         model, values = declare_model(self, plant=True)
         self.model = model
         self.problem = Problem(model, model_values(model, values))
@@ -79,6 +82,11 @@ class PlantNode(Node):
     def _make_sim(self, p: dict) -> None:
         model, nominal = self.model, self.nominal
         self.sim_time, self.lockstep = p['sim_time'], p['lockstep']
+        if self.get_parameter('use_sim_time').value and not self.sim_time:
+            raise ValueError('use_sim_time:=true would wait for a /clock that only the '
+                             'plant itself can publish: give the plant -p sim_time:=true '
+                             '(it then owns the clock and publishes /clock) and the other '
+                             'nodes -p use_sim_time:=true')
         self.h = 1.0 / p['rate']
         self.substeps = max(1, int(round(p['step_period'] / self.h)))
         self.period_ns = int(round(self.substeps * self.h * 1e9))
@@ -140,11 +148,13 @@ class PlantNode(Node):
         self.pub_js = self.create_publisher(JointState, 'joint_states', 10)
         self.pub_y = self.create_publisher(JointState, 'outputs', 10)
         self.pub_u = self.create_publisher(JointState, 'applied_control', 10)
-        self.pub_clock = self.create_publisher(
-            ClockMsg, '/clock', QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+        if self.sim_time:       # the clock source: /clock only when simulating time
+            self.pub_clock = self.create_publisher(
+                ClockMsg, '/clock', QoSProfile(depth=10,
+                                               reliability=ReliabilityPolicy.RELIABLE))
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.pub_status = self.create_publisher(DiagnosticArray, 'plant/status', latched)
+        self.pub_status = msgs.StatusPublisher(self, self.model.name)  # ~/status, /diagnostics
         # the stream of "now" samples: under sim_time every answer counts (reliable);
         # on the wall clock the newest one does: best effort, so that over a lossy link
         # a lost sample is not waited for (reliable delivery holds the later ones back
@@ -196,8 +206,8 @@ class PlantNode(Node):
                 default = base.get(u_name, {}).get(name, [0.0, 0.0])
                 value = declare(self, f'gains.{u_name}.{name}',
                                 [float(x) for x in default],
-                                f'[kp, kd] of {u_name} on {name}', dynamic=True)
-                if not isinstance(value, list) or len(value) != 2:
+                                f'[kp, kd] of {u_name} on {name}', array_of=float)
+                if len(value) != 2:
                     raise ValueError(f'gains.{u_name}.{name} must be [kp, kd], got '
                                      f'{value!r}')
                 value = float_list(value)
@@ -280,8 +290,7 @@ class PlantNode(Node):
             level, message = 'warn', (f'inputs saturated since the last status: '
                                       f'{", ".join(cut)} (at the limits of '
                                       f'{self.limits.where})')
-        self.pub_status.publish(msgs.status_msg(self.t_ns, f'plant: {self.model.name}',
-                                                level, message, values))
+        self.pub_status.publish(self.t_ns, level, message, values)
 
     def on_ff_status(self, msg) -> None:
         values = msgs.status_values(msg)
