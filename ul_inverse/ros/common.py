@@ -226,6 +226,7 @@ def node_main(name: str, node_class: Callable[..., Any], table: Sequence[Any],
         except Exception as exc:        # a bad parameter: one line, no traceback
             print(f'{name}: {exc}', file=sys.stderr)
             return 2
+        node.stop = stop    # for loops inside a callback (the plant's catch-up)
         try:
             spin([node], stop, until=lambda: getattr(node, 'done', False))
         finally:

@@ -335,7 +335,9 @@ class PlantNode(Node):
 
     def on_wall_timer(self) -> None:
         now = self.get_clock().now().nanoseconds
-        while not self.done and self.t_ns + self.period_ns <= now:
+        stop = getattr(self, 'stop', None)      # (node_main's StopFlag: SIGINT, SIGTERM)
+        while not self.done and self.t_ns + self.period_ns <= now and \
+                not (stop is not None and stop.requested):
             self.advance()
 
     # --- simulation -----------------------------------------------------------------
