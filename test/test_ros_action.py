@@ -20,7 +20,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 ACTION = '/feedforward/follow_outputs'
 TYPE = 'ul_inverse_interfaces/action/FollowOutputs'
-STATUS_ABORTED, STATUS_CANCELED = 6, 5
+STATUS_EXECUTING, STATUS_CANCELED, STATUS_ABORTED = 2, 5, 6     # action_msgs/GoalStatus
 
 
 def goal(to: float, seconds: int, names=('s',), **extra) -> str:
@@ -95,6 +95,14 @@ def test_a_goal_that_cannot_be_followed_is_rejected_with_its_reason(loop, bad, r
     assert 'goal refused' in status and 'value: refused' in status, status[-2000:]
 
 
+def goal_states(loop) -> list[int]:
+    """The states of the action's goals, from its status topic (``ros2 topic echo``)."""
+    out = ros2(loop, 'topic', 'echo', '--once', f'{ACTION}/_action/status',
+               'action_msgs/msg/GoalStatusArray').stdout
+    doc = yaml.safe_load(out[out.index('status_list'):].split('---')[0])
+    return [int(s['status']) for s in doc['status_list'] or []]
+
+
 def test_a_goal_replaced_by_a_newer_one_gets_an_aborted_result(loop):
     first = subprocess.Popen([str(ROS2), 'action', 'send_goal', '--feedback', ACTION, TYPE,
                               goal(1.0, 6)], env=loop.env, stdout=subprocess.PIPE,
@@ -103,6 +111,8 @@ def test_a_goal_replaced_by_a_newer_one_gets_an_aborted_result(loop):
     try:
         assert wait_until(lambda: 'accepted: ends' in loop.procs['feedforward'].log
                           .read_text().split('goal')[-1] or None, 60) is not None
+        # while it runs the goal is EXECUTING (as control_msgs' servers show it)
+        assert STATUS_EXECUTING in goal_states(loop)
         second = send(loop, goal(0.2, 3))
         assert 'SUCCEEDED' in second.stdout, second.stdout[-2000:]
         out, _ = first.communicate(timeout=60)
@@ -125,3 +135,39 @@ def test_a_cancelled_goal_comes_to_rest_and_ends_canceled(loop):
     plan = yaml.safe_load(echoed[echoed.index('header:'):].split('---')[0])
     speeds = [abs(v) for p in plan['points'] for v in p['velocities']]
     assert max(speeds) < 1e-6, max(speeds)
+
+
+def goals_taken(loop) -> int:
+    """The feedforward's count of goals received (its latched ~/status)."""
+    out = ros2(loop, 'topic', 'echo', '--once', '/feedforward/status').stdout
+    doc = yaml.safe_load(out[out.index('header:'):].split('---')[0])
+    values = {kv['key']: kv['value'] for kv in doc['status'][0]['values']}
+    return int(values['goals_received'])
+
+
+def publish(loop, position: float, times: int, frame_id: str = ''):
+    """``ros2 topic pub`` of a goal with the default QoS, ``times`` times."""
+    header = f"header: {{frame_id: '{frame_id}'}}, " if frame_id else ''
+    return ros2(loop, 'topic', 'pub', '-t', str(times), '-r', '5', '-w', '1',
+                '/desired_outputs', 'trajectory_msgs/msg/JointTrajectory',
+                f"{{{header}joint_names: [s], points: [{{positions: [{position}], "
+                f"time_from_start: {{sec: 2}}}}]}}")
+
+
+def test_a_default_publisher_of_goals_gets_no_qos_warning_and_is_heard(loop):
+    before = goals_taken(loop)
+    out = publish(loop, 0.3, 2)
+    said = out.stdout + out.stderr
+    assert 'publishing #2' in said, said
+    assert 'incompatible' not in said.lower(), said     # (a transient-local reader warns)
+    # both copies are goals (no send id): the control for the test below
+    assert wait_until(lambda: goals_taken(loop) == before + 2, 30), \
+        (before, goals_taken(loop), loop.tail('feedforward'))
+
+
+def test_copies_with_one_send_id_are_taken_once(loop):
+    before = goals_taken(loop)
+    publish(loop, 0.35, 3, frame_id='send-id:0123abcd')       # three copies of one goal
+    publish(loop, 0.3, 1, frame_id='send-id:4567ef01')        # then another goal
+    assert wait_until(lambda: goals_taken(loop) >= before + 2, 30), loop.tail('feedforward')
+    assert goals_taken(loop) == before + 2, loop.tail('feedforward')

@@ -28,7 +28,6 @@ from typing import Sequence
 import numpy as np
 import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.lifecycle import LifecycleNodeMixin, TransitionCallbackReturn
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -49,16 +48,11 @@ from . import messages as msgs
 from .common import node_main
 from .params import declare_model, declare_settings, model_values, refuse_changes
 
-SEEN = 32          # goals remembered to take a goal arriving on both readers once
+SEEN = 32          # send ids remembered, to take a goal sent again once
 GOAL_POLL_S = 0.02 # s (wall): how often a goal held back by min_goal_interval is looked at
 REFUSAL_STATUS_S = 0.05  # s (wall): refusals closer than this share one status message
 REFUSAL_LOG_S = 1.0      # s (wall): refusals closer than this to a logged one: counted only
 GIL_SWITCH_S = 0.0005    # s: how soon the control timer gets the interpreter back
-
-
-def _ignore(event) -> None:
-    """A volatile sender does not match the transient-local reader (the other one takes its
-    goals): no warning."""
 
 
 class FeedforwardNode(Node):
@@ -189,17 +183,14 @@ class FeedforwardNode(Node):
         self.pub_control_plan = self.create_publisher(JointTrajectory, 'control_plan',
                                                       latched)
         self.pub_status = msgs.StatusPublisher(self, self.model.name)  # ~/status, /diagnostics
-        # goals: a volatile reader for any sender, and a transient-local one that also
-        # gets what a latched sender (ul-inverse goal) published before this node had
-        # matched it (discovery can lag by seconds); a goal coming in on both readers
-        # is taken once (same content and source time)
-        self.seen: list[tuple[str, int]] = []
-        for durability in (DurabilityPolicy.VOLATILE, DurabilityPolicy.TRANSIENT_LOCAL):
-            qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=durability)
-            self.create_subscription(
-                JointTrajectory, 'desired_outputs', self.on_goal, qos,
-                event_callbacks=SubscriptionEventCallbacks(incompatible_qos=_ignore))
+        # goals: one volatile reader, which every sender matches (a transient-local one
+        # would make each default publisher warn of incompatible QoS); a sender that may
+        # send a goal again (ul-inverse goal, when discovery lags) marks its copies with
+        # one send id in header.frame_id, and the first copy is taken
+        self.seen: list[str] = []
+        self.create_subscription(JointTrajectory, 'desired_outputs', self.on_goal,
+                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                                            durability=DurabilityPolicy.VOLATILE))
         if self.sim:
             self.create_subscription(ClockMsg, '/clock', self.on_clock,
                                      QoSProfile(depth=10,
@@ -290,11 +281,11 @@ class FeedforwardNode(Node):
         (loop/goalqueue.py: cheap, so that a flood of goals never backs up)."""
         received = time.perf_counter()
         digest = msgs.goal_digest(msg)
-        key = (digest, int(info.get('source_timestamp', 0)) if isinstance(info, dict)
-               else id(msg))
-        if key in self.seen:
-            return                  # the same sample through the other reader
-        self.seen = (self.seen + [key])[-SEEN:]
+        send_id = msgs.send_id(msg)
+        if send_id is not None:
+            if send_id in self.seen:
+                return              # a copy sent again of a goal taken already
+            self.seen = (self.seen + [send_id])[-SEEN:]
         if isinstance(info, dict) and info.get('source_timestamp') and \
                 info.get('received_timestamp'):   # sender -> middleware, wall clocks
             self.goal_info['goal_transport_ms'] = \

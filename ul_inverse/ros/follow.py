@@ -19,9 +19,11 @@ Like control_msgs/FollowJointTrajectory, for the model's outputs:
   CANCELED once a cancelled goal has come to rest along a stop that solves
   (``Planner.stop``).
 
-The goal handle stays ACCEPTED while the goal runs and is executed when its result is
-known: the executor is single-threaded (a coroutine that waits would keep it busy), so
-nothing here blocks and no callback waits for another.
+An accepted goal is EXECUTING at once (``handle.execute()``), but its execute callback is
+scheduled only when its result is known (:class:`DeferredActionServer`): rclpy's executor
+resumes a waiting coroutine on every turn, so an execute callback that waited for the
+end would keep the node's single thread busy. Nothing here blocks and no callback waits
+for another.
 """
 from __future__ import annotations
 
@@ -47,6 +49,24 @@ def interface():
     except ImportError:
         return None
     return FollowOutputs
+
+
+class DeferredActionServer(ActionServer):
+    """An ActionServer whose ``handle.execute()`` moves the goal to EXECUTING (status
+    published) but holds its execute callback until :meth:`finish` is called, when the
+    result is known (see the module docstring)."""
+
+    def __init__(self, *args, **kwargs):
+        self.held: dict[bytes, Any] = {}     # goal id -> its execute callback, held
+        super().__init__(*args, **kwargs)
+
+    def notify_execute(self, goal_handle, execute_callback):
+        self.held[bytes(goal_handle.goal_id.uuid)] = execute_callback
+
+    def finish(self, goal_handle) -> None:
+        """Run the held execute callback (it sets the terminal state and the result)."""
+        callback = self.held.pop(bytes(goal_handle.goal_id.uuid), None)
+        super().notify_execute(goal_handle, callback)
 
 
 @dataclass
@@ -78,7 +98,7 @@ class FollowOutputsServer:
         self.finished: dict[bytes, Running] = {}
         self.actual: tuple[float, np.ndarray] | None = None     # (t, outputs) measured
         self.outputs_sub = None     # subscribed while goals run (200 Hz from the plant)
-        self.server = ActionServer(node, action_type, '~/follow_outputs',
+        self.server = DeferredActionServer(node, action_type, '~/follow_outputs',
                                    execute_callback=self.on_execute,
                                    goal_callback=self.on_goal,
                                    handle_accepted_callback=self.on_accepted,
@@ -121,6 +141,7 @@ class FollowOutputsServer:
         run = self.pending.pop(id(handle.request))
         run.handle = handle
         self.running[bytes(handle.goal_id.uuid)] = run
+        handle.execute(self.on_execute)     # EXECUTING; the callback runs at the end
         if self.outputs_sub is None:
             self.outputs_sub = self.node.create_subscription(JointState, 'outputs',
                                                              self.on_outputs, 10)
@@ -133,7 +154,7 @@ class FollowOutputsServer:
             CancelResponse.REJECT
 
     def on_execute(self, handle):
-        """Called once the result is known (``handle.execute``): the terminal state."""
+        """Called once the result is known (``server.finish``): the terminal state."""
         run = self.finished.pop(bytes(handle.goal_id.uuid))
         code, text = run.result
         if code == self.R.CANCELED and handle.is_cancel_requested:
@@ -171,7 +192,7 @@ class FollowOutputsServer:
                     self.node.get_logger().info(f'action goal {run.digest}: {text}')
                 else:
                     self.node.get_logger().warning(f'action goal {run.digest}: {text}')
-                run.handle.execute(self.on_execute)
+                self.server.finish(run.handle)
         if not self.running and not self.pending and self.outputs_sub is not None:
             self.node.destroy_subscription(self.outputs_sub)
             self.outputs_sub, self.actual = None, None

@@ -11,9 +11,12 @@ counted from the first row, plus ``--offset``. ``--at T``: header.stamp = T (ROS
 seconds, simulated time under sim time): the goal starts then, which makes runs repeatable;
 without it the stamp is 0, "start now".
 
-The message is published reliable and transient-local once a feedforward has subscribed
-(within --timeout), so a feedforward started a little later still gets it. The command
-exits when the feedforward's status names the goal as accepted (exit 0) or refused (exit
+The message is published reliable and transient-local (a late recorder still gets it) once
+a feedforward has subscribed (within --timeout). Discovery is not symmetric: the
+feedforward's reader may match this publisher after the sample was sent and miss it, so
+without an answer within RESEND_S the same message is sent again (up to RESENDS times);
+its copies carry one send id in ``header.frame_id`` and the feedforward takes the first
+(messages.send_id). The command exits when the feedforward's status names the goal as accepted (exit 0) or refused (exit
 1, with the reason), plus --linger seconds for late latched subscribers (recorders); with
 no answer it exits 0 after --linger, or with --wait 1 after --timeout.
 """
@@ -22,6 +25,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+import uuid
 from typing import Sequence
 
 import numpy as np
@@ -30,6 +34,8 @@ PROG = 'ul-inverse goal'
 FEEDFORWARD_NODE = 'feedforward'   # the node whose subscription the goal waits for
 MATCH_SETTLE = 0.5                 # s after the match before publishing (see main)
 LINGER = 3.0                       # s to wait for the answer, then to stay (see --linger)
+RESEND_S = 1.0                     # s without an answer: the goal is sent again,
+RESENDS = 3                        # at most this many times
 
 
 def parse(argv: Sequence[str]) -> argparse.Namespace:
@@ -130,7 +136,8 @@ def _send(args, names, t, y, yd, ydd, stop) -> int:
         sent = []
         msg = msgs.goal_msg(names, t, y, yd, ydd,
                             stamp_ns_=0 if args.at is None else int(round(args.at * 1e9)))
-        digest = msgs.goal_digest(msg)
+        msg.header.frame_id = f'{msgs.SEND_ID}{uuid.uuid4().hex}'
+        digest = msgs.goal_digest(msg)      # (of the content: the send id is not in it)
 
         def on_status(status):
             values = msgs.status_values(status)
@@ -160,7 +167,7 @@ def _send(args, names, t, y, yd, ydd, stop) -> int:
                   f'{args.timeout:g} s (is it running, in this ROS_DOMAIN_ID?)', file=sys.stderr)
             return 1
         # discovery is not symmetric: give the subscriber time to match this publisher too
-        # (the feedforward's transient-local reader also gets it later, while this lives)
+        # (should it still miss the sample, it is sent again below)
         spin_until(MATCH_SETTLE, lambda: False)
         pub.publish(msg)
         sent.append(time.monotonic())
@@ -168,7 +175,13 @@ def _send(args, names, t, y, yd, ydd, stop) -> int:
         print(f'{PROG}: sent goal {digest} ({len(t)} points, {t[-1]:g} s) to '
               f'{pub.topic_name}', file=sys.stderr)
         wait = max(deadline - time.monotonic(), 1.0) if args.wait else args.linger
-        if not spin_until(wait, lambda: bool(answer)):
+        end = time.monotonic() + wait
+        while not spin_until(min(RESEND_S, end - time.monotonic()), lambda: bool(answer)) \
+                and len(sent) <= RESENDS and time.monotonic() < end:
+            print(f'{PROG}: no answer yet: sending goal {digest} again', file=sys.stderr)
+            pub.publish(msg)
+            sent.append(time.monotonic())
+        if not spin_until(end - time.monotonic(), lambda: bool(answer)):
             if args.wait:
                 print(f'{PROG}: no answer from the feedforward within {args.timeout:g} s',
                       file=sys.stderr)

@@ -18,6 +18,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from ..loop.goals import Goal, GoalError, goal_digest
 
 NS = 1_000_000_000
+SEND_ID = 'send-id:'   # header.frame_id of a goal that may come again (send_id)
 STATUS_LEVEL = {'ok': DiagnosticStatus.OK, 'warn': DiagnosticStatus.WARN,
                 'error': DiagnosticStatus.ERROR}
 
@@ -109,6 +110,14 @@ def goal_msg(names: Sequence[str], time_from_start: Sequence[float], positions: 
         pt.time_from_start = duration_msg(int(round(float(t) * NS)))
         msg.points.append(pt)
     return msg
+
+
+def send_id(msg: JointTrajectory) -> str | None:
+    """The send id of a goal (``header.frame_id`` starting with ``SEND_ID``), or None.
+    A sender that may send a goal again until it is answered puts one id in all its copies;
+    the feedforward takes the first copy of each id."""
+    frame = str(msg.header.frame_id)
+    return frame if frame.startswith(SEND_ID) and len(frame) > len(SEND_ID) else None
 
 
 def joint_state(ns: int, names: Sequence[str], *, position: Any = None, velocity: Any = None,
