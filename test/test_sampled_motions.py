@@ -239,14 +239,28 @@ def test_a_goal_of_dense_points_gives_the_controls_of_the_few_points_it_samples(
     assert np.max(np.abs(a - b) / peak) <= FLOOR
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "dense positions alone from a start in motion (doc/sampled_motions.md: 'a start in "
-    "motion can fail'): measured on 0.5 sin t at 1 kHz over 1 s, the 4th derivative is "
-    "off by up to 1.7e2 (its peak 0.5) a few samples inside the ends (t = 0.05 s, 0.99 s), "
-    "while the one-sided end estimates themselves are within 7e-6: the first guesses of "
-    "the smoothing (repeated np.gradient, off by 5e4 there) are not corrected fully"))
-def test_positions_only_1_ms_apart_from_motion_give_the_4th_derivative():
+@pytest.mark.parametrize('f, d4, bound', [
+    # measured 7.8e-6 (was 1.7e2 near the ends with np.gradient's guesses)
+    (lambda t: 0.5 * np.sin(t), lambda t: 0.5 * np.sin(t), 2.5e-5),
+    # far from 0, fast, with a drift: measured 5.4e-4 of a 4.8 peak (was 5.5e3)
+    (lambda t: 4.0 + 0.3 * np.cos(2 * t) + 0.1 * t, lambda t: 4.8 * np.cos(2 * t), 1.6e-3),
+], ids=['sin', 'offset_cos'])
+def test_positions_only_1_ms_apart_from_motion_give_the_4th_derivative(f, d4, bound):
     t = 1e-3 * np.arange(1001)
-    traj = Sampled(t, 0.5 * np.sin(t))
+    traj = Sampled(t, f(t))
     tt = np.linspace(0.0, 1.0, 2001)
-    assert np.max(np.abs(traj.derivative(tt, 4)[:, 0] - 0.5 * np.sin(tt))) <= 1e-3
+    assert np.max(np.abs(traj.derivative(tt, 4)[:, 0] - d4(tt))) <= bound
+
+
+@pytest.mark.parametrize('name, measured', [
+    ('two_mass_in_motion', 2.5e-6), ('elastic_link_stiff_in_motion', 4.0e-7),
+    ('overhead_crane_heavy_in_motion', 1.5e-6), ('rotary_crane_slewing_in_motion', 5.2e-7)])
+@pytest.mark.parametrize('spacing', [1e-3, 2e-3], ids=['1ms', '2ms'])
+def test_positions_only_densely_sampled_from_motion_give_the_inputs_from_the_first_row(
+        name, measured, spacing):
+    """Every system's motion under way at the first sample, positions alone every 1 ms and
+    2 ms (measured at 1 ms; with np.gradient's first guesses: 1.12 (crane), 14 (two_mass),
+    no start (both cranes at 1 ms))."""
+    err = positions_only(name, spacing)
+    assert np.max(err[:10]) <= 3 * measured
+    assert np.max(err) <= 3 * measured
