@@ -248,3 +248,26 @@ def test_the_aircraft_plant_limits_its_control_surfaces_at_delta_max():
     delta_max = Problem(model).params['delta_max']
     for name in ('delta_a', 'delta_e', 'delta_r'):
         assert limits.inputs[name] == (-delta_max, delta_max)
+
+
+@pytest.mark.parametrize('spacing', [1e-3, 20e-3], ids=['1ms', '20ms'])
+def test_positions_alone_at_rest_then_too_fast_are_retimed_within_the_limits(spacing):
+    """A goal as a user's planner writes it: positions only, sampled every 1 ms or 20 ms,
+    at rest for 1 s, then the crane's 2 m, 1 m, -2 m move in 2 s (a C4 rest-to-rest curve;
+    the drive's rate limit needs over 3 s). Retimed, it is accepted and the whole plan is
+    within the file's numbers (before the planner restarted at rests, BDF4's ringing where
+    the retimed motion comes to rest broke the rate limit: 3906/s of F1 against 2375/s,
+    and the goal was refused)."""
+    model, problem = crane()
+    pl = planner(problem, retime=True)
+    y0 = pl.start_outputs
+    move = RestToRest(y0, y0 + np.array([2.0, 1.0, -2.0]), 1.0, 2.0)
+    t = np.arange(0.0, 3.0 + spacing / 2, spacing)
+    goal = Goal(names=tuple(model.output_names), time_from_start=t + GOAL_AT,
+                positions=move.derivative(t, 0))
+    fitted = pl.fit(goal)
+    assert fitted.changed and 'retimed to' in fitted.note
+    report = pl.submit(fitted.goal, 0.0, note=fitted.note)
+    assert 3.0 + GOAL_AT < report.t_end < 6.0 + GOAL_AT     # measured 4.816 s (both)
+    tt, u = plan_inputs(pl, report.t_end + 1.0)
+    assert within_file_limits(model, tt, u) <= 0.0

@@ -107,6 +107,33 @@ def test_rerooted_windows_repeat_the_solution_bit_for_bit(full):
             assert np.array_equal(a.row(j), b.row(j)), (t, j)
 
 
+@pytest.mark.parametrize('name, measured', [
+    ('two_mass_rest_to_rest_after_a_hold', 3.7e-9),
+    ('overhead_crane_rest_to_rest_after_a_hold', 2.9e-8)])
+def test_a_sampled_goal_leaving_a_hold_is_followed_to_the_closed_form(name, measured):
+    """Samples (y, y', y'' every 1 ms) at rest, then a C4 rest-to-rest move: u' jumps where
+    it leaves and where it arrives, and the planner restarts the method there as the
+    offline solve does (without: 1.1e-3 and 3.9e-3 of the peak of u, BDF4's ringing)."""
+    from sampled_support import CASES, problem as case_problem
+    case = CASES[name]
+    full = case.samples(1e-3)
+    p = case_problem(case.system, case.params, case.structural)
+    t = full.t
+    at = 0.5
+    g = Goal(names=p.model.output_names, time_from_start=t - t[0] + at,
+             positions=full.derivative(t, 0), velocities=full.derivative(t, 1),
+             accelerations=full.derivative(t, 2), start=0.0)
+    pl = Planner(p, PlannerConfig(horizon=t[-1] - t[0] + 1.5), t_now=0.0,
+                 start_outputs=full.derivative(t[:1], 0)[0])
+    pl.submit(g, 0.0)
+    ks, rows = pl.window(0.0)
+    tt = ks * pl.dt
+    sel = (tt >= at) & (tt <= t[-1] - t[0] + at)
+    exact = case.exact_u(tt[sel] - at + t[0]).reshape(sel.sum(), -1)
+    u = rows[sel][:, p.sym.layout.u]
+    assert np.max(np.abs(u - exact) / np.max(np.abs(exact), axis=0)) <= 3 * measured
+
+
 def test_the_online_solution_matches_the_offline_solve_of_the_same_motion():
     p = problem('two_mass')
     pl = Planner(p, PlannerConfig(), t_now=0.0)

@@ -607,8 +607,9 @@ def restarts(traj: Trajectory, t0: float, steps: int, dt: float
         return []
     out: dict[int, tuple[str, float]] = {}
     for ta, tb in rests():
-        ka = int(math.ceil((ta - t0) / dt - 1e-9))
-        kb = int(math.floor((tb - t0) / dt + 1e-9))
+        # (an end at infinity: a rest that has no arrival or no departure)
+        ka = int(math.ceil((ta - t0) / dt - 1e-9)) if math.isfinite(ta) else -1
+        kb = int(math.floor((tb - t0) / dt + 1e-9)) if math.isfinite(tb) else steps
         if kb < ka:
             continue                # no step inside the rest
         if 0 < ka < steps:

@@ -184,18 +184,28 @@ class Piecewise:
         return derivatives_at(self.pieces[i], t, upto, side)
 
     def rests(self) -> list[tuple[float, float]]:
-        """The Hold pieces whose neighbours join them at rest to the 4th derivative, as
-        intervals [t_a, t_b] (see ``solver.restarts``)."""
+        """Where the sequence is at rest to the 4th derivative, as intervals [t_a, t_b] (see
+        ``solver.restarts``): the Hold pieces whose neighbours join them at rest, and the
+        rests of the other pieces within their spans (the last piece's, if it ends at rest,
+        until +inf: its end is held)."""
         out = []
+        n = len(self.pieces)
         for i, piece in enumerate(self.pieces):
-            if not isinstance(piece, Hold):
-                continue
             ta = self.starts[i]
-            tb = self.starts[i + 1] if i + 1 < len(self.pieces) else math.inf
-            before = self.pieces[i - 1] if i else None
-            after = self.pieces[i + 1] if i + 1 < len(self.pieces) else None
-            if all(p is None or rest_at(p, t) for p, t in ((before, ta), (after, tb))):
-                out.append((ta, tb))
+            tb = self.starts[i + 1] if i + 1 < n else math.inf
+            if isinstance(piece, Hold):
+                before = self.pieces[i - 1] if i else None
+                after = self.pieces[i + 1] if i + 1 < n else None
+                if all(p is None or rest_at(p, t) for p, t in ((before, ta), (after, tb))):
+                    out.append((ta, tb))
+                continue
+            inner = getattr(piece, 'rests', None)
+            for a, b in (inner() if inner is not None else []):
+                if i + 1 == n and b >= piece.t_end:
+                    b = math.inf                    # held at rest after its end
+                a, b = max(a, ta), min(b, tb)
+                if a <= b:
+                    out.append((a, b))
         return out
 
     def spliced(self, t_s: float, starts: Sequence[float], pieces: Sequence) -> 'Piecewise':
@@ -222,6 +232,10 @@ class Shifted:
 
     def jet(self, t: float, upto: int, side: int = 0) -> np.ndarray:
         return derivatives_at(self.traj, float(self._local(np.array([t]))[0]), upto, side)
+
+    def rests(self) -> list[tuple[float, float]]:
+        inner = getattr(self.traj, 'rests', None)
+        return [] if inner is None else [(a + self.shift, b + self.shift) for a, b in inner()]
 
     def _local(self, t: np.ndarray) -> np.ndarray:
         tt = t - self.shift

@@ -36,7 +36,7 @@ import numpy as np
 from ..core.analysis import can_rest
 from ..core.kernel import PREDICTOR_DEPTH, STATUS_MARGIN, STATUS_OK
 from ..core.solver import (METHODS, InverseStepper, Options, Problem, State,
-                           consistent_start)
+                           consistent_start, restart_state, restarts)
 from ..core.trajectory import JOIN_ORDER, Hold, Join, OnGrid, Piecewise, Steady, derivatives_at
 from ..core.limits import Limits
 from .goals import GoalError
@@ -261,18 +261,47 @@ class Planner(GoalSplicing):
     # --- solving ---------------------------------------------------------------------------
     def _solve(self, plan: Piecewise, k_start: int, k_end: int
                ) -> tuple[WindowReport, np.ndarray]:
-        """Solve ``plan`` from the held row at k_start to k_end: (report, new rows)."""
+        """Solve ``plan`` from the held row at k_start to k_end: (report, new rows).
+
+        Where the plan comes to rest or leaves it (``Piecewise.rests``: a goal's holds, its
+        arrival at rest, the rest it leaves) the method restarts, as ``solver.solve`` does
+        (u' jumps there; BDF-k would ring for k steps). A restart less than ``need`` steps
+        before k_start is solved again from there (its history is its own), so that every
+        root gives the same rows bit for bit."""
         i = k_start - self._k0
         if i < self.need - 1 or i >= len(self._rows):
             raise ValueError(f'no history at grid index {k_start} (rows {self._k0}..'
                              f'{self.k_last})')
-        hist = self._rows[i - self.need + 1:i + 1]
-        state = State.from_rows(k_start * self.dt, hist, self.k_bdf, self.layout)
-        stepper = InverseStepper(self.problem, self.options, state)
-        steps = k_end - k_start
+        k_lo = k_start - self.need
+        events = [(k_lo + k, e) for k, e in restarts(plan, k_lo * self.dt, k_end - k_lo,
+                                                    self.dt)]
+        behind = [(k, e) for k, e in events if k <= k_start]
         tic = time.perf_counter()
-        _, z, out = stepper.advance(OnGrid(plan, self.dt), steps)
+        if behind:
+            k_from, event = behind[-1]
+            state, _ = restart_state(self.problem, plan, self.options, k_from * self.dt, event)
+        else:
+            k_from = k_start
+            hist = self._rows[i - self.need + 1:i + 1]
+            state = State.from_rows(k_start * self.dt, hist, self.k_bdf, self.layout)
+        stepper = InverseStepper(self.problem, self.options, state)
+        grid = OnGrid(plan, self.dt)
+        parts, iterations, k, out = [], 0, k_from, None
+        for k_event, event in [(k, e) for k, e in events if k > k_start] + [(k_end, None)]:
+            _, z, out = stepper.advance(grid, k_event - k)
+            parts.append(np.array(z[:out.steps]))
+            iterations += out.newton_iterations
+            if out.status != STATUS_OK:
+                break
+            k = k_event
+            if event is not None:       # (the row there stays the one solved, as a
+                # restart behind k_start leaves the held row: the same either way)
+                state, _ = restart_state(self.problem, plan, self.options,
+                                         k_event * self.dt, event)
+                stepper = InverseStepper(self.problem, self.options, state)
         elapsed = time.perf_counter() - tic
+        z = np.vstack(parts)[k_start - k_from:]
+        steps = k_end - k_start
         if out.status == STATUS_OK and not np.all(np.isfinite(z)):
             status, message = 'failed', 'non-finite values in the solution'
         elif out.status == STATUS_OK:
@@ -282,8 +311,8 @@ class Planner(GoalSplicing):
             message = stepper.message
         report = WindowReport(t_root=k_start * self.dt, t_end=k_end * self.dt, steps=steps,
                               status=status, message=message,
-                              newton_iterations=out.newton_iterations, solve_time=elapsed)
-        return report, z[:out.steps]
+                              newton_iterations=iterations, solve_time=elapsed)
+        return report, z
 
     def _commit(self, k_start: int, new_rows: np.ndarray, keep_from: int) -> None:
         """Rows: the held ones from ``keep_from`` (minus history) to k_start, then new_rows."""
