@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from ul_inverse.loop import drawing as viz
+from ul_inverse.loop.drawing import parts as viz_parts, sketches as viz_sketches
 from ul_inverse.core.models import get_model
 from ul_inverse.core.solver import Problem
 
@@ -109,7 +110,7 @@ def test_two_link_arm_rotor_pointers_show_the_motor_angles():
 def test_single_link_arm_hangs_down_at_zero_and_turns_with_q1():
     pr = problem('elastic_arm', 1)
     machine = viz.Machine(pr.model, pr.params)
-    L = viz.one_link_length(pr.params)
+    L = viz_sketches.one_link_length(pr.params)
     assert L == pytest.approx(3 * 1.0 * 9.81 / 20)
     np.testing.assert_allclose(parts_of(machine, [0.0, 0.0])['link_1'].points,
                                [[0, 0, 0], [0, 0, -L]], atol=TOL)
@@ -153,8 +154,8 @@ def test_aircraft_is_at_its_position_and_points_its_nose_along_its_attitude():
 
 
 def test_aircraft_world_axes_are_a_proper_rotation_of_ned():
-    assert np.linalg.det(viz.NED_TO_WORLD) == pytest.approx(1.0)
-    np.testing.assert_allclose(viz.ned_to_world([1.0, 2.0, 3.0]), [2.0, 1.0, -3.0])
+    assert np.linalg.det(viz_parts.NED_TO_WORLD) == pytest.approx(1.0)
+    np.testing.assert_allclose(viz_parts.ned_to_world([1.0, 2.0, 3.0]), [2.0, 1.0, -3.0])
 
 
 def test_two_mass_masses_sit_at_their_coordinates():
@@ -163,8 +164,8 @@ def test_two_mass_masses_sit_at_their_coordinates():
     assert parts['mass_2'].center[0] == pytest.approx(pr.Phi(np.array([0.2, 0.9]))[0])
     assert parts['mass_1'].center[0] == pytest.approx(0.2)
     spring = parts['spring'].points
-    assert spring[0, 0] == pytest.approx(0.2 + viz.MASS_SIZE / 2)
-    assert spring[-1, 0] == pytest.approx(0.9 - viz.MASS_SIZE / 2)
+    assert spring[0, 0] == pytest.approx(0.2 + viz_sketches.MASS_SIZE / 2)
+    assert spring[-1, 0] == pytest.approx(0.9 - viz_sketches.MASS_SIZE / 2)
 
 
 @pytest.mark.parametrize('system,links', VARIANTS)
@@ -183,7 +184,7 @@ def test_the_path_starts_where_the_outputs_are_and_the_parts_stay_the_same(syste
         assert names is None or names == [p.name for p in parts]
         names = [p.name for p in parts]
         for p in parts:
-            assert p.kind in viz.KINDS and np.all(np.isfinite(p.outline()))
+            assert p.kind in viz_parts.KINDS and np.all(np.isfinite(p.outline()))
             assert np.all(p.size >= 0) and len(p.color) == 4
 
 
@@ -220,8 +221,8 @@ def test_wrong_shapes_are_refused_with_the_names():
 @pytest.mark.parametrize('seed', range(4))
 def test_quaternions_rotate_like_their_matrices(seed):
     rng = np.random.default_rng(seed)
-    R = viz.ned_rotation(*rng.uniform(-3, 3, size=3))
-    x, y, z, w = viz.quaternion(R)
+    R = viz_parts.ned_rotation(*rng.uniform(-3, 3, size=3))
+    x, y, z, w = viz_parts.quaternion(R)
     # the rotation matrix of the unit quaternion
     back = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
                      [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],

@@ -470,7 +470,7 @@ def _setup_machine_axes(ax: Any, run: Run, scene: Scene, fig: Any) -> float:
 
 
 def _draw_static_machine(ax: Any, view: str, scene: Scene) -> Any:
-    from ..loop.drawing import PATH, PAYLOAD
+    from ..loop.drawing.parts import PATH, PAYLOAD
     clip = {'axlim_clip': True} if scene.follow else {}
 
     def plot(p: np.ndarray, *args: Any, **kw: Any) -> list:

@@ -31,7 +31,8 @@ from geometry_msgs.msg import Point
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from ..loop.drawing import Machine, Part, quaternion
+from ..loop.drawing import Machine
+from ..loop.drawing.parts import Part, quaternion
 
 FRAME = 'world'
 TOPIC = 'visualization'

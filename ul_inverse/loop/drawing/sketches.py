@@ -1,22 +1,6 @@
-"""What to draw of each machine: parts in the world frame, from q and the parameters.
-
-Pure geometry (numpy only; no ROS, no matplotlib): :class:`Machine` turns a coordinate
-vector q into a fixed, ordered tuple of :class:`Part` (spheres, boxes, cylinders, line
-strips, point lists) with sizes and colours. ``ul_inverse.ros.markers`` turns the parts
-into a ``visualization_msgs/MarkerArray`` (RViz, Foxglove), ``ul_inverse.app.animate`` into
-matplotlib frames. The same parts in the same order for every q of a system: a part's index
-is its marker id.
-
-The world frame (``world``, z up):
-
-* cranes, two_mass, elastic_arm: the frame of doc/models.md as it is (x, y horizontal, z up).
-  The elastic arm moves in the world x-z plane: its plane's x is world x, its plane's y
-  (up, against gravity) is world z.
-* ship and aircraft (NED earth axes x north, y east, z down in doc/models.md): ENU, as REP-103
-  has it for world-fixed frames: world = (east, north, up) = (y, x, -z) of NED. A body's
-  orientation in the world is ``NED_TO_WORLD @ R(phi, theta, psi)`` with ``R`` the
-  3-2-1 rotation body (forward-right-down) -> NED of the aircraft model (``Rz(psi)`` for
-  the ship); ``NED_TO_WORLD`` is a proper rotation (det +1).
+"""How each system is drawn: its parts at q, the world points of its outputs, its view
+and size (:class:`Sketch`, one per built-in system in ``SKETCHES``; a model file's system
+gets ``generic_sketch``).
 
 Where the model places something (payload, suspension point, link ends, output point P,
 CG), the part is exactly there: the formulas are those of doc/models.md, written again in
@@ -28,28 +12,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
-RGBA = tuple[float, float, float, float]
-KINDS = ('sphere', 'box', 'cylinder', 'line', 'points')
-
-# colours (r, g, b, a in 0..1)
-STEEL = (0.50, 0.54, 0.60, 1.0)      # fixed structure
-YELLOW = (0.95, 0.72, 0.10, 1.0)     # moving structure (girder, jib)
-ORANGE = (0.90, 0.40, 0.10, 1.0)     # trolleys, motors
-ROPE = (0.10, 0.10, 0.10, 1.0)
-PAYLOAD = (0.15, 0.35, 0.80, 1.0)
-OUTPUT = (0.85, 0.10, 0.10, 1.0)     # the output point (ship P)
-PATH = (0.10, 0.65, 0.25, 0.9)       # the desired path
-LINK = (0.25, 0.45, 0.75, 1.0)
-HULL = (0.20, 0.25, 0.35, 1.0)
-WHITE = (0.92, 0.92, 0.92, 1.0)
+from .parts import (HULL, LINK, NED_TO_WORLD, ORANGE, OUTPUT, PAYLOAD, ROPE, STEEL, WHITE,
+                    YELLOW, Part, box, cylinder, line, ned_rotation, ned_to_world, rot_z, sphere)
 
 G = 9.81                    # m/s^2 (doc/models.md)
-PATH_WIDTH = 0.02           # line width of the desired path, as a share of the machine size
-NED_TO_WORLD = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 
 # overhead crane sketch [m]: rails along x beyond the motion, girder along y between them
 CRANE_MARGIN = 0.8          # structure beyond the motion's bounds
@@ -84,129 +54,6 @@ NOSE = 0.42                 # nose ahead of the CG /fuselage length (tail at NOS
 TAIL_SPAN = 0.34            # /b
 FIN_HEIGHT = 0.16           # /b
 
-
-@dataclass(frozen=True, eq=False)
-class Part:
-    """One thing drawn, in the world frame.
-
-    ``center`` (3,) and ``rotation`` (3, 3, columns: the part's own axes in the world) place
-    solids; ``size`` (3,) is the full extent along the part's axes (a sphere's diameter
-    three times; a cylinder's diameter, diameter, length along its own z). ``points`` (k, 3):
-    a line strip's vertices, a point list's points, a cylinder's axis ends, else the centre.
-    For 'line' ``size[0]`` is the line width, for 'points' the points' diameter.
-    """
-    name: str
-    kind: str
-    center: np.ndarray
-    rotation: np.ndarray
-    size: np.ndarray
-    points: np.ndarray
-    color: RGBA
-
-    def outline(self) -> np.ndarray:
-        """Points (k, 3) whose convex hull is the part (a sphere: its 6 extreme points)."""
-        if self.kind in ('line', 'points'):
-            return self.points
-        half = self.size / 2
-        if self.kind == 'sphere':
-            offsets = np.vstack([np.diag(half), -np.diag(half)])
-        elif self.kind == 'box':
-            signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
-            offsets = signs * half
-        else:   # cylinder: two circles of 16 points
-            a = np.linspace(0, 2 * np.pi, 16, endpoint=False)
-            ring = np.column_stack([half[0] * np.cos(a), half[1] * np.sin(a)])
-            offsets = np.vstack([np.column_stack([ring, np.full(16, -half[2])]),
-                                 np.column_stack([ring, np.full(16, half[2])])])
-        return self.center + offsets @ self.rotation.T
-
-
-# --- part constructors ---------------------------------------------------------------------
-
-def _v(x: Any) -> np.ndarray:
-    return np.asarray(x, dtype=float).reshape(3)
-
-
-def sphere(name: str, center: Any, diameter: float, color: RGBA) -> Part:
-    c = _v(center)
-    return Part(name, 'sphere', c, np.eye(3), np.full(3, float(diameter)), c[None], color)
-
-
-def box(name: str, center: Any, size: Sequence[float], color: RGBA,
-        rotation: Any = None) -> Part:
-    c = _v(center)
-    R = np.eye(3) if rotation is None else np.asarray(rotation, dtype=float)
-    return Part(name, 'box', c, R, np.asarray(size, dtype=float), c[None], color)
-
-
-def cylinder(name: str, p0: Any, p1: Any, diameter: float, color: RGBA) -> Part:
-    """A cylinder whose axis runs from ``p0`` to ``p1``."""
-    a, b = _v(p0), _v(p1)
-    axis = b - a
-    length = float(np.linalg.norm(axis))
-    R = frame_along(axis / length if length > 0 else np.array([0.0, 0.0, 1.0]))
-    return Part(name, 'cylinder', (a + b) / 2, R, np.array([diameter, diameter, length]),
-                np.vstack([a, b]), color)
-
-
-def line(name: str, points: Any, width: float, color: RGBA) -> Part:
-    pts = np.asarray(points, dtype=float).reshape(-1, 3)
-    return Part(name, 'line', np.zeros(3), np.eye(3), np.array([float(width), 0.0, 0.0]),
-                pts, color)
-
-
-def frame_along(z: np.ndarray) -> np.ndarray:
-    """A rotation whose third column is the unit vector ``z``."""
-    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    x = np.cross(helper, z)
-    x /= np.linalg.norm(x)
-    return np.column_stack([x, np.cross(z, x), z])
-
-
-def quaternion(R: np.ndarray) -> tuple[float, float, float, float]:
-    """The unit quaternion (x, y, z, w) of a rotation matrix (Shepperd's method)."""
-    R = np.asarray(R, dtype=float)
-    tr = np.trace(R)
-    if tr > 0:
-        s = 2.0 * math.sqrt(1.0 + tr)
-        w, x, y, z = (s / 4, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s,
-                      (R[1, 0] - R[0, 1]) / s)
-    elif R[0, 0] >= R[1, 1] and R[0, 0] >= R[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
-        w, x, y, z = ((R[2, 1] - R[1, 2]) / s, s / 4, (R[0, 1] + R[1, 0]) / s,
-                      (R[0, 2] + R[2, 0]) / s)
-    elif R[1, 1] >= R[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
-        w, x, y, z = ((R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, s / 4,
-                      (R[1, 2] + R[2, 1]) / s)
-    else:
-        s = 2.0 * math.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
-        w, x, y, z = ((R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s,
-                      (R[1, 2] + R[2, 1]) / s, s / 4)
-    n = math.sqrt(w * w + x * x + y * y + z * z)
-    return (x / n, y / n, z / n, w / n)
-
-
-def rot_z(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def ned_rotation(phi: float, theta: float, psi: float) -> np.ndarray:
-    """R = Rz(psi) Ry(theta) Rx(phi): body (forward-right-down) -> NED (aircraft model)."""
-    cf, sf, ct, st, cp, sp = (math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta),
-                              math.cos(psi), math.sin(psi))
-    return np.array([[ct * cp, sf * st * cp - cf * sp, cf * st * cp + sf * sp],
-                     [ct * sp, sf * st * sp + cf * cp, cf * st * sp - sf * cp],
-                     [-st, sf * ct, cf * ct]])
-
-
-def ned_to_world(p: Any) -> np.ndarray:
-    """NED coordinates (..., 3) -> world (ENU)."""
-    return np.asarray(p, dtype=float) @ NED_TO_WORLD.T
-
-
-# --- the systems ---------------------------------------------------------------------------
 
 @dataclass(frozen=True)
 class Sketch:
@@ -478,88 +325,7 @@ DEFAULT_BOUNDS = {
 }
 
 
-class Machine:
-    """The drawing of one system: ``parts(q)`` in a fixed order, ``output_points(y)``.
-
-    ``model``: a built-in model (``ul_inverse.core.models``); a model file's system gets
-    a generic drawing (its first three outputs as a point). ``params``: parameter
-    overrides or the complete values (``Problem.params``); missing ones take the defaults.
-    ``bounds`` (2, 3): the world box the motion covers (rails, jib, ground are sized to
-    cover it; default: a box of the usual demo moves). ``scale``: the ship and the aircraft
-    are drawn this many times their size about their output point (for animations of
-    paths that are long against the body); 1 for markers.
-    """
-
-    def __init__(self, model: Any, params: Mapping[str, Any] | None = None, *,
-                 bounds: Any = None, scale: float = 1.0) -> None:
-        if not (isinstance(scale, (int, float)) and scale > 0 and math.isfinite(scale)):
-            raise ValueError(f'Machine: scale must be a positive number, got {scale!r}')
-        self.model = model
-        self.system = str(model.name)
-        self.params = dict(model.parameter_values(dict(params or {}), where='viz'))
-        self.sketch = SKETCHES.get(self.system) or _generic_sketch(model, self.params)
-        if bounds is None:
-            bounds = DEFAULT_BOUNDS.get(self.system, ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0)))
-        b = np.asarray(bounds, dtype=float)
-        if b.shape != (2, 3):
-            raise ValueError(f'Machine: bounds must have shape (2, 3), got {b.shape}')
-        self.context = Context(self.params, b, float(scale))
-        self._names: tuple[str, ...] | None = None
-
-    @property
-    def view(self) -> str:
-        """'3d', or the world plane of a planar machine: 'xz' (side view), 'xy' (top view)."""
-        return self.sketch.view
-
-    @property
-    def size(self) -> float:
-        """A typical size of the machine [m] (link length, crane height, ship length)."""
-        return float(self.sketch.size(self.params))
-
-    def parts(self, q: Any, desired_path: Any = None) -> tuple[Part, ...]:
-        """The parts at coordinates ``q`` (n,), then ``desired_path``: desired outputs
-        (N, m), drawn as the line strip of their world points (no path, or one point:
-        a strip of length zero at the current output point, so the set of parts stays)."""
-        q = np.asarray(q, dtype=float).ravel()
-        if q.shape != (self.model.n,):
-            raise ValueError(f'Machine.parts: q must have {self.model.n} values '
-                             f'({", ".join(self.model.q_names)}), got shape {q.shape}')
-        parts = self.sketch.parts(self.context, q)
-        parts.append(line('desired_path', self._path(q, desired_path),
-                          PATH_WIDTH * self.size * self.context.scale / 2, PATH))
-        names = tuple(p.name for p in parts)
-        if self._names is None:
-            self._names = names
-        elif names != self._names:   # a sketch must not depend on q for its part list
-            raise RuntimeError(f'viz: the parts of {self.system} changed: {names}')
-        return tuple(parts)
-
-    def output_points(self, y: Any) -> np.ndarray:
-        """Outputs (N, m) (or (m,)) -> their world points (N, 3) (the payload, the arm's
-        tip, P, the CG)."""
-        y = np.atleast_2d(np.asarray(y, dtype=float))
-        if y.shape[1] != len(self.model.output_names):
-            raise ValueError(f'Machine.output_points: outputs must have '
-                             f'{len(self.model.output_names)} columns '
-                             f'({", ".join(self.model.output_names)}), got {y.shape}')
-        return self.sketch.outputs(self.context, y)
-
-    def outputs(self, q: Any) -> np.ndarray:
-        """The outputs Phi(q) (m,), from the formulas of doc/models.md (numpy)."""
-        return np.asarray(self.sketch.phi(self.context, np.asarray(q, dtype=float).ravel()),
-                          dtype=float)
-
-    def _path(self, q: np.ndarray, desired_path: Any) -> np.ndarray:
-        if desired_path is not None:
-            pts = self.output_points(desired_path) if len(np.atleast_2d(desired_path)) else \
-                np.zeros((0, 3))
-            if len(pts) >= 2:
-                return pts
-        here = self.output_points(self.outputs(q))[0]
-        return np.vstack([here, here])
-
-
-def _generic_sketch(model: Any, params: Mapping[str, Any]) -> Sketch:
+def generic_sketch(model: Any, params: Mapping[str, Any]) -> Sketch:
     """A model file's system: its outputs' first three values (zeros past m) as a point."""
     import casadi as ca
     sym, pvec = model.symbols()
