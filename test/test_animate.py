@@ -7,6 +7,8 @@ import pytest
 from PIL import Image
 
 from ul_inverse.app import animate
+from ul_inverse.app.animation.run import load_run
+from ul_inverse.app.animation.scene import build_scene, columns_at, frame_count, frame_times
 from ul_inverse.bag import BagWriter, Topic
 from ul_inverse.bag.cdr import encode_joint_state
 from ul_inverse.bag.results import write_result_mcap
@@ -74,7 +76,7 @@ def frames_of(gif):
 def test_the_gif_has_one_frame_per_1_over_fps_seconds(crane_bag, tmp_path):
     out = tmp_path / 'run.gif'
     assert animate.main([str(crane_bag), '-o', str(out), '--fps', '3', *FAST]) == 0
-    assert animate.frame_count(MOVE, 3, animate.DEFAULT_MAX_FRAMES) == 7
+    assert frame_count(MOVE, 3, animate.DEFAULT_MAX_FRAMES) == 7
     assert frames_of(out) == 7
 
 
@@ -85,17 +87,17 @@ def test_max_frames_caps_the_frames_spread_over_the_run(crane_bag, tmp_path, cap
                  '--max-frames', '3', *FAST]) == 0
     assert frames_of(out) == 3
     assert capsys.readouterr().out.strip() == str(out)
-    np.testing.assert_allclose(animate.frame_times(0.0, MOVE, 30, 3), [0.0, 1.0, 2.0])
+    np.testing.assert_allclose(frame_times(0.0, MOVE, 30, 3), [0.0, 1.0, 2.0])
 
 
 def test_frames_are_real_time_unless_capped():
-    np.testing.assert_allclose(animate.frame_times(1.0, 2.0, 4, 100), [1, 1.25, 1.5, 1.75, 2])
-    assert animate.frame_count(2.1, 10, 100) == 22 and animate.frame_count(0.0, 10, 5) == 1
+    np.testing.assert_allclose(frame_times(1.0, 2.0, 4, 100), [1, 1.25, 1.5, 1.75, 2])
+    assert frame_count(2.1, 10, 100) == 22 and frame_count(0.0, 10, 5) == 1
 
 
 def test_the_system_and_the_series_come_from_the_bag_alone(crane_bag, crane_solve):
     problem, result = crane_solve
-    run = animate.load_run(crane_bag)
+    run = load_run(crane_bag)
     assert run.system == 'overhead_crane' and run.state_topic == 'joint_states'
     assert run.input_topic == 'applied_control' and run.desired_source == 'desired_outputs'
     np.testing.assert_allclose(run.t, result.t, atol=1e-9)
@@ -105,19 +107,19 @@ def test_the_system_and_the_series_come_from_the_bag_alone(crane_bag, crane_solv
 
 
 def test_the_scene_puts_the_payload_at_the_recorded_outputs(crane_bag):
-    run = animate.load_run(crane_bag)
-    frames = animate.frame_times(run.t[0], run.t[-1], 2, 100)
-    scene = animate.build_scene(run, frames)
+    run = load_run(crane_bag)
+    frames = frame_times(run.t[0], run.t[-1], 2, 100)
+    scene = build_scene(run, frames)
     for k, parts in enumerate(scene.parts):
         payload = next(p for p in parts if p.name == 'payload')
-        y = animate._at(run.y_t, run.y, frames[k:k + 1])[0]
+        y = columns_at(run.y_t, run.y, frames[k:k + 1])[0]
         np.testing.assert_allclose(payload.center, y, atol=1e-6)   # interpolated q vs y
 
 
 def test_a_solve_bag_is_animated_from_its_predicted_states(crane_solve, tmp_path):
     problem, result = crane_solve
     bag = write_result_mcap(tmp_path / 'solve.mcap', problem.model, result, start_time_ns=T0)
-    run = animate.load_run(bag)
+    run = load_run(bag)
     assert (run.system, run.state_topic, run.input_topic) == ('overhead_crane',
                                                               'predicted_state', 'control')
     assert run.desired_source == 'predicted_state'
@@ -175,5 +177,5 @@ def test_every_system_is_told_from_its_joint_names_and_drawn(system, links, tmp_
     out = tmp_path / f'{system}.gif'
     assert animate.main([str(bag), '-o', str(out), '--fps', '1', '--dpi', '20']) == 0
     assert frames_of(out) == 2
-    run = animate.load_run(bag)
+    run = load_run(bag)
     assert (run.system, run.model.n, run.desired_source) == (system, len(a), '')
