@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ul_inverse.bag.reader import BagReader
-from ul_inverse.app.demo import _decoder
+from ul_inverse.app.loop_bag import decoder
 
 PREFIX = 'ulix'                     # namespaces: ulix-<pid>-<tag>-a, -b, -r
 NET_AB = '10.231.71'                # the two hosts on one link: .1 (A) and .2 (B)
@@ -215,7 +215,7 @@ def tracking_against_plans(problem, bag: Path, run, t_from: float, origin: float
     On the wall clock the feedforward's control stamps seldom meet the plant's 5 ms grid,
     so ``tracking`` (common stamps) has few samples there."""
     from ul_inverse.loop.simulation import PlanTable
-    decode = _decoder()
+    decode = decoder()
     plans = []
     with BagReader(bag) as reader:
         for m in reader.messages(['/plan']):

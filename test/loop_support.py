@@ -7,7 +7,9 @@ import numpy as np
 
 from ul_inverse.core.models import get_model
 from ul_inverse.core.solver import Problem
-from ul_inverse.app.demo import Scenario, read_run, run_loop, tracking
+from ul_inverse.app.loop_bag import read_run, tracking
+from ul_inverse.app.loop_run import run_loop
+from ul_inverse.app.scenarios import Scenario
 
 
 def loop_run(sc: Scenario, folder: Path, name: str = 'run', **kw):

@@ -31,7 +31,9 @@ import pytest
 from cross_host_support import Hosts, remove_stale, tracking_against_plans, why_not
 from ul_inverse.core.models import get_model
 from ul_inverse.core.solver import Problem
-from ul_inverse.app.demo import read_run, run_loop, scenario, tracking
+from ul_inverse.app.loop_bag import read_run, tracking
+from ul_inverse.app.loop_run import run_loop
+from ul_inverse.app.scenarios import scenario
 from ul_inverse.loop.processes import Loop, ros_args
 
 pytestmark = pytest.mark.ros

@@ -2,7 +2,7 @@
 off at the start, a 3-D rest-to-rest goal (x, y and hoisting) in 6 s."""
 import pytest
 
-from ul_inverse.app.demo import scenario
+from ul_inverse.app.scenarios import scenario
 from loop_support import all_finite, loop_run, rms_after
 
 pytestmark = pytest.mark.ros

@@ -3,7 +3,7 @@ feedforward keeps its plan and keeps running, and a good goal afterwards is take
 import numpy as np
 import pytest
 
-from ul_inverse.app.demo import read_run
+from ul_inverse.app.loop_bag import read_run
 from ul_inverse.core.models import get_model
 from ul_inverse.loop.processes import Loop, ros_args
 

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from ul_inverse.app.demo import read_run, scenario
+from ul_inverse.app.loop_bag import read_run
+from ul_inverse.app.scenarios import scenario
 from ul_inverse.loop.processes import Loop, ros_args
 from loop_support import loop_run
 

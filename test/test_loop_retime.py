@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import yaml
 
-from ul_inverse.app.demo import Scenario
+from ul_inverse.app.scenarios import Scenario
 from ul_inverse.core.limits import limits_path
 from ul_inverse.loop.settings import FEEDFORWARD, setting
 from loop_support import all_finite, loop_run, rms_after

@@ -3,7 +3,8 @@ goal ("start now") arrives; the plan is spliced where it is."""
 import numpy as np
 import pytest
 
-from ul_inverse.app.demo import scenario, tracking
+from ul_inverse.app.loop_bag import tracking
+from ul_inverse.app.scenarios import scenario
 from loop_support import all_finite, loop_run
 
 pytestmark = pytest.mark.ros

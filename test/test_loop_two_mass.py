@@ -6,7 +6,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from ul_inverse.app.demo import scenario
+from ul_inverse.app.scenarios import scenario
 from loop_support import all_finite, loop_run, rms_after
 
 pytestmark = pytest.mark.ros

@@ -5,7 +5,8 @@ loop.launch.xml (from a parameter file) tracks the demo's goal as the demo does 
 1 cm after 2 s); feedforward.launch.py brings the feedforward up in a namespace."""
 import pytest
 
-from ul_inverse.app.demo import TRACK_FROM, read_run, scenario, tracking
+from ul_inverse.app.loop_bag import read_run, tracking
+from ul_inverse.app.scenarios import TRACK_FROM, scenario
 from ul_inverse.core.models import get_model
 from ul_inverse.core.solver import Problem
 from ul_inverse.loop.processes import Loop
