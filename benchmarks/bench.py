@@ -81,10 +81,12 @@ def best_of(fn, repeats: int) -> float:
 #                 the row-wise LU, built without kernel.FAST_CFLAGS
 # 'full-rowwise'  the same, built with FAST_CFLAGS (-ftree-vectorize)
 # 'full'          and the column-wise LU (the same numbers as the two above)
-# 'chord'         and one Jacobian per step (the default)
-VARIANTS = ('chord', 'full', 'full-rowwise', 'before')
-NEWTON_OF = {'chord': 'chord', 'full': 'full', 'full-rowwise': 'full-rowwise',
-             'before': 'full-rowwise'}
+# 'chord-dense'   and one Jacobian per step (chord Newton with the LU of all 3n + 2m rows)
+# 'chord'         and v eliminated from that LU where A = I (the default; the same as
+#                 chord-dense for the ship and the aircraft)
+VARIANTS = ('chord', 'chord-dense', 'full', 'full-rowwise', 'before')
+NEWTON_OF = {'chord': 'chord', 'chord-dense': 'chord-dense', 'full': 'full',
+             'full-rowwise': 'full-rowwise', 'before': 'full-rowwise'}
 
 
 def problem_before(problem):
@@ -333,7 +335,8 @@ def main(argv) -> int:
                     'variants: the kernel, each adding one change to the next, interleaved in '
                     'every repeat: before (0.2: full Newton, row-wise LU, built without '
                     '-ftree-vectorize), full-rowwise (built with it), full (and the '
-                    'column-wise LU), chord (and one Jacobian per step: the default); '
+                    'column-wise LU), chord-dense (and one Jacobian per step), chord (and v '
+                    'eliminated from the LU where A = I: the default); '
                     '*_cpu_ms: CPU time of the thread, less disturbed by other load'}
     print(json.dumps(doc, indent=2))
     return 0

@@ -99,6 +99,43 @@ def test_chord_newton_gives_the_full_newton_solution_at_fine_steps(example, dt):
     check_chord_against_full(example, dt)
 
 
+@pytest.mark.parametrize('example, dt', [('overhead_crane', 1e-3), ('elastic_arm', 1e-3),
+                                        ('rotary_crane', 2e-3), ('two_mass', 1e-2)])
+def test_eliminating_v_gives_the_solutions_of_the_whole_lu(example, dt):
+    """Chord with v eliminated from its LU (A = I) against chord with the LU of all rows: the
+    same iterations and Jacobians step by step, q to 1e-12, u to 1e-9 of its peak or to
+    what chord-dense itself is from a tight full-Newton reference (u's rounding floor)."""
+    problem, traj = problem_and_example(example)
+    assert problem.sym.identity_A
+    options = Options(dt=dt)
+    start = consistent_start(problem, traj, options)
+    z_red, out_red, _ = run(problem, traj, options, 'chord', start=start)
+    z_dense, out_dense, _ = run(problem, traj, options, 'chord-dense', start=start)
+    z_ref, _, _ = run(problem, traj, Options(dt=dt, rtol=1e-12, atol=1e-12, max_iter=40),
+                      'full', start=start)
+    assert out_red.status == out_dense.status == kernel.STATUS_OK
+    assert np.array_equal(out_red.iters, out_dense.iters)
+    assert out_red.jacobian_evaluations == out_dense.jacobian_evaluations
+    L = problem.sym.layout
+    assert np.max(np.abs(z_red[:, L.q] - z_dense[:, L.q])) <= 1e-12
+    floor = rel_max_error(z_dense[:, L.u], z_ref[:, L.u])
+    assert np.all(rel_max_error(z_red[:, L.u], z_dense[:, L.u]) <= np.maximum(1e-9, 2 * floor))
+    # v follows from q through the BDF formula in both: the same to rounding
+    assert np.max(np.abs(z_red[:, L.v] - z_dense[:, L.v])) <= 1e-9 * (
+        1.0 + np.max(np.abs(z_dense[:, L.v])))
+
+
+@pytest.mark.parametrize('example', ['ship', 'aircraft'])
+def test_where_a_is_not_the_identity_chord_is_the_whole_lu(example):
+    problem, traj = problem_and_example(example)
+    assert not problem.sym.identity_A
+    options = Options(dt=1e-2)
+    start = consistent_start(problem, traj, options)
+    z_red, _, _ = run(problem, traj, options, 'chord', steps=300, start=start)
+    z_dense, _, _ = run(problem, traj, options, 'chord-dense', steps=300, start=start)
+    assert np.array_equal(z_red, z_dense)
+
+
 @pytest.mark.parametrize('example', ['overhead_crane', 'aircraft'])
 def test_the_column_wise_lu_gives_the_numbers_of_the_row_wise_one(example):
     problem, traj = problem_and_example(example)

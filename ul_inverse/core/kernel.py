@@ -14,8 +14,11 @@ CasADi's virtual machine (``_window_python``): the same results, about 30x slowe
 Each step is solved by chord (simplified) Newton by default: one Jacobian and LU per step
 (at the predictor), the further iterations with the residual alone; a step where that does
 not contract fast is redone by full Newton (kernel_driver.c has the argument).
+For models with q' = v (A = I) the chord's linear systems are solved with v eliminated
+(dv = R_kin + a dq: an LU of 2n + 2m rows instead of 3n + 2m; kernel_driver.c,
+UL_CHORD_REDUCED); ``newton='chord-dense'`` keeps the LU of the whole system.
 ``newton='full'`` (or UL_INVERSE_NEWTON=full) selects full Newton, a Jacobian and an LU per
-iteration: the same solutions to rounding (benchmarks/run compares the cost of both).
+iteration: the same solutions to rounding (benchmarks/run compares the cost of all).
 """
 from __future__ import annotations
 
@@ -56,10 +59,13 @@ CFLAGS = ('-O2', '-fPIC', '-shared', '-fno-math-errno')
 FAST_CFLAGS = ('-ftree-vectorize',)
 PREDICTOR_DEPTH = 3   # previous solutions kept for the polynomial predictor
 STALL = 0.5           # as kernel_driver.c: u, mu, w steps shrinking less than this: rounding floor
-# Newton variants (kernel_driver.c: UL_FULL, UL_CHORD) and the chord's constants (the same there)
-# ('full-rowwise': full Newton with the LU of kernels before 0.3, the same numbers as 'full';
-# the Python twin runs it as 'full')
-NEWTON = {'full': 0, 'chord': 1, 'full-rowwise': 2}
+# Newton variants (kernel_driver.c: UL_FULL, UL_CHORD, ...) and the chord's constants (the
+# same there). 'chord': chord Newton, with v eliminated from its LU where A = I
+# (UL_CHORD_REDUCED = 3, else UL_CHORD); 'chord-dense': chord with the LU of all 3n + 2m
+# rows (the chord of 0.3); 'full-rowwise': full Newton with the LU of kernels before 0.3,
+# the same numbers as 'full' (the Python twin runs it as 'full')
+NEWTON = {'full': 0, 'chord': 1, 'full-rowwise': 2, 'chord-dense': 1}
+CHORD_REDUCED = 3
 DEFAULT_NEWTON = 'chord'
 THETA_MAX = 0.25      # chord: q, v steps shrinking by less (ratio above): full Newton
 QV_FLOOR = 1e-4       # chord: ... unless they are this small (in tolerances): rounding
@@ -131,6 +137,9 @@ class Kernel:
                 np.ascontiguousarray(gamdd, float))
         for arr in (qh, vh, zp):
             assert arr.flags.c_contiguous and arr.dtype == float
+        code = NEWTON[newton]
+        if newton == 'chord' and self.sym.identity_A:
+            code = CHORD_REDUCED
         if self._lib is not None and N > 0:
             dp = ctypes.POINTER(ctypes.c_double)
             ip = ctypes.POINTER(ctypes.c_int)
@@ -139,13 +148,13 @@ class Kernel:
                 *(a.ctypes.data_as(dp) for a in args), qh.ctypes.data_as(dp),
                 vh.ctypes.data_as(dp), zp.ctypes.data_as(dp), npred,
                 ctypes.c_double(rtol), ctypes.c_double(atol), max_iter, int(check_margins),
-                NEWTON[newton], z.ctypes.data_as(dp), g.ctypes.data_as(dp),
+                code, z.ctypes.data_as(dp), g.ctypes.data_as(dp),
                 iters.ctypes.data_as(ip), info.ctypes.data_as(ip))
         elif N > 0:
             if self._f_r is None:
                 self._f_r = residual_function(self.sym)
             _window_python(self.sym, self._f_r, N, k, alpha, h, *args, qh, vh, zp, npred, rtol,
-                           atol, max_iter, check_margins, NEWTON[newton], z, g, iters, info)
+                           atol, max_iter, check_margins, code, z, g, iters, info)
         return WindowOut(z=z, margins=g, iters=iters, steps=int(info[0]), status=int(info[1]),
                          margin_index=int(info[2]), evaluations=int(info[3]),
                          newton_iterations=int(info[4]), jacobian_evaluations=int(info[5]),
@@ -172,9 +181,16 @@ class _Twin:
         self.ascale, self.rtol, self.atol = ascale, rtol, atol
         self.lu = None
         self.evals = self.jevals = 0
+        self.reduced = False     # chord: v eliminated (kernel_driver.c, UL_CHORD_REDUCED)
+        self.Jxv = None
+        self.a = 0.0
 
     def solve(self, r):
-        return self.lu_solve(self.lu, r, check_finite=False)
+        if not self.reduced:
+            return self.lu_solve(self.lu, r, check_finite=False)
+        n = self.n      # dv = R_kin + a dq; (J_xq + a J_xv) dq + J_xy' dy' = R_x - J_xv R_kin
+        y = self.lu_solve(self.lu, r[n:] - self.Jxv @ r[:n], check_finite=False)
+        return np.concatenate([y[:n], r[:n] + self.a * y[:n], y[n:]])
 
     def increment(self, z, dz):
         z += dz
@@ -191,6 +207,10 @@ class _Twin:
         self.jevals += 1
         if not (np.all(np.isfinite(J)) and np.all(np.isfinite(r))):
             return STATUS_NONFINITE, r
+        if self.reduced:
+            n, self.a = self.n, float(ctx[0])
+            self.Jxv = J[n:, n:2 * n].copy()
+            J = np.hstack([J[n:, :n] + self.a * self.Jxv, J[n:, 2 * n:]])
         lu = self.lu_factor(J, check_finite=False)
         if not np.all(np.diag(lu[0]) != 0.0):     # a zero pivot: a zero column below it
             return STATUS_SINGULAR, r
@@ -198,6 +218,7 @@ class _Twin:
         return STATUS_OK, r
 
     def newton_full(self, z, ctx, max_iter):
+        self.reduced = False
         it, converged, status, prev_rest = 0, False, STATUS_OK, np.inf
         while not converged:
             if it >= max_iter:
@@ -216,8 +237,9 @@ class _Twin:
             prev_rest = err_rest
         return status, it
 
-    def newton_chord(self, z, ctx, max_iter):
+    def newton_chord(self, z, ctx, max_iter, reduced=False):
         """One Jacobian (at z): (converged, iterations)."""
+        self.reduced = reduced
         it, converged = 0, False
         prev_qv = prev_rest = np.inf
         while not converged:
@@ -265,8 +287,8 @@ def _window_python(sym: Symbolic, f_r, N, k, alpha, h, p, gam, gamdd, qh, vh, zp
         ctx[-1] = 1.0 / (h * h)
         z0 = _predict(zp, npred)
         z = z0.copy()
-        if newton == NEWTON['chord']:
-            ok, it = s.newton_chord(z, ctx, max_iter)
+        if newton in (NEWTON['chord'], CHORD_REDUCED):
+            ok, it = s.newton_chord(z, ctx, max_iter, reduced=newton == CHORD_REDUCED)
             if not ok:               # redo the step by full Newton, from the predictor
                 redone += 1
                 z = z0.copy()

@@ -34,6 +34,16 @@
  *           increment of q; and eliminating v and w by blocks (kin rows with A, acc rows with
  *           M, then an LU of n + 2m rows), whose small dense blocks cost more than the
  *           sparse-skipping LU of the whole 3n + 2m rows saves at these sizes.)
+ * UL_CHORD_REDUCED  UL_CHORD with v eliminated from the linear systems, for models with
+ *           q' = v (A = I): there the kin rows of J are exactly [-a I, I, 0, 0, 0]
+ *           (a = alpha_0 / h), so J dz = R gives dv = R_kin + a dq, and the other rows
+ *           (x: dyn, acc, b, c; y = [q, u, mu, w])
+ *               (J_xq + a J_xv) dq + J_xy' dy' = R_x - J_xv R_kin,
+ *           an LU of 2n + 2m rows instead of 3n + 2m (for the crane 16 instead of 21: 2.3x
+ *           fewer multiplications in the LU, 1.7x in each solve) and n products per row
+ *           to form it. The same solution of the same linear system, up to rounding (the
+ *           pivots differ): the chord's iterates, its test and its verdicts are those of
+ *           UL_CHORD; its fallback is the same full Newton.
  *
  * The Python twin of this loop is kernel.py:_window_python; both must stay identical.
  */
@@ -51,6 +61,7 @@
 #define UL_FULL 0      /* newton: full Newton (a Jacobian per iteration) */
 #define UL_CHORD 1     /* newton: chord Newton (a Jacobian per step) */
 #define UL_FULL_ROWWISE 2  /* newton: full Newton as kernels before 0.3 (LU, checks) */
+#define UL_CHORD_REDUCED 3 /* newton: chord Newton, v eliminated from the LU (A = I only) */
 #define THETA_MAX 0.25 /* chord: q, v steps shrinking by less (ratio above): full Newton */
 #define QV_FLOOR 1e-4  /* chord: ... unless they are this small (in tolerances): rounding */
 
@@ -61,6 +72,13 @@ int ulk_r(const double** arg, double** res, ul_int* iw, double* w, int mem);
 int ulk_r_work(ul_int* sz_arg, ul_int* sz_res, ul_int* sz_iw, ul_int* sz_w);
 int ulk_g(const double** arg, double** res, ul_int* iw, double* w, int mem);
 int ulk_g_work(ul_int* sz_arg, ul_int* sz_res, ul_int* sz_iw, ul_int* sz_w);
+
+/* y -= x u over len elements: two distinct columns (restrict: no overlap test at run time
+ * before the vectorized loop, which at these lengths costs as much as the loop). */
+static inline void column_update(int len, double* restrict y, const double* restrict x,
+                                 double u) {
+  for (int r = 0; r < len; ++r) y[r] -= x[r] * u;
+}
 
 /* LU with partial pivoting of J (column-major nz x nz) in place: unit L below the diagonal,
  * U on and above it, row interchanges (applied to whole rows) in piv. Column by column in
@@ -88,8 +106,7 @@ static int lu_factor(int nz, double* J, int* piv) {
     for (int j = c + 1; j < nz; ++j) {
       double u = J[c + j * nz];
       if (u == 0.0) continue;
-      double* cj = J + (size_t)j * nz;
-      for (int r = c + 1; r < nz; ++r) cj[r] -= col[r] * u;
+      column_update(nz - c - 1, J + (size_t)j * nz + c + 1, col + c + 1, u);
     }
   }
   return UL_OK;
@@ -104,8 +121,7 @@ static void lu_apply(int nz, const double* LU, const int* piv, double* b) {
   for (int c = 0; c < nz; ++c) {
     double bc = b[c];
     if (bc == 0.0) continue;
-    const double* col = LU + (size_t)c * nz;
-    for (int r = c + 1; r < nz; ++r) b[r] -= col[r] * bc;
+    column_update(nz - c - 1, b + c + 1, LU + (size_t)c * nz + c + 1, bc);
   }
   for (int r = nz - 1; r >= 0; --r) {
     double acc = b[r];
@@ -188,6 +204,9 @@ typedef struct {
   const double* ascale;
   double rtol, atol;
   int evals, jevals;      /* residual evaluations (= iterations), Jacobian evaluations */
+  int reduced;            /* UL_CHORD_REDUCED: v eliminated (Jr, rr, nr = nz - n) */
+  int nr;
+  double *Jr, *rr;        /* Jr: the reduced matrix, then its LU factors */
 } solver_t;
 
 /* z += dz (in r); the largest scaled increments of q, v and of u, mu, w. */
@@ -219,6 +238,59 @@ static int jacobian(solver_t* s, int rowwise) {
   }
   if (!all_finite(s->J, s->nz * s->nz) || !all_finite(s->r, s->nz)) return UL_NONFINITE;
   return lu_factor(s->nz, s->J, s->piv);
+}
+
+
+/* UL_CHORD_REDUCED: Jr = [J_xq + a J_xv, J_xy'] (x: the rows after kin, y': the columns
+ * u, mu, w), column-major nr x nr, from J (left unchanged: J_xv is read again by
+ * reduced_apply), then its LU. */
+static int reduced_factor(solver_t* s) {
+  int n = s->n, nz = s->nz, nr = s->nr;
+  double a = s->arg[1][0];
+  for (int jc = 0; jc < nr; ++jc) {
+    double* dst = s->Jr + (size_t)jc * nr;
+    const double* src = s->J + (size_t)(jc < n ? jc : jc + n) * nz + n;
+    if (jc < n) {
+      const double* srcv = s->J + (size_t)(jc + n) * nz + n;
+      for (int ir = 0; ir < nr; ++ir) dst[ir] = src[ir] + a * srcv[ir];
+    } else {
+      memcpy(dst, src, sizeof(double) * (size_t)nr);
+    }
+  }
+  return lu_factor(nr, s->Jr, s->piv);
+}
+
+/* UL_CHORD_REDUCED: dz of J dz = R (R in r, replaced by dz): rr = R_x - J_xv R_kin, the LU
+ * solve of Jr, then dv = R_kin + a dq. */
+static void reduced_apply(solver_t* s) {
+  int n = s->n, nz = s->nz, nr = s->nr;
+  double a = s->arg[1][0];
+  double* r = s->r;
+  memcpy(s->rr, r + n, sizeof(double) * (size_t)nr);
+  for (int j = 0; j < n; ++j) {
+    double rk = r[j];
+    if (rk == 0.0) continue;
+    const double* Jv = s->J + (size_t)(j + n) * nz + n;
+    for (int ir = 0; ir < nr; ++ir) s->rr[ir] -= Jv[ir] * rk;
+  }
+  lu_apply(nr, s->Jr, s->piv, s->rr);
+  for (int i = 0; i < n; ++i) {
+    r[n + i] = r[i] + a * s->rr[i];   /* dv = R_kin + a dq (r[i] still R_kin) */
+    r[i] = s->rr[i];
+  }
+  memcpy(r + 2 * n, s->rr + n, sizeof(double) * (size_t)(nr - n));
+}
+
+/* The chord's Jacobian: as jacobian(), factorized whole or (reduced) as Jr. */
+static int chord_jacobian(solver_t* s) {
+  if (!s->reduced) return jacobian(s, 0);
+  double* res[2] = {s->r, s->J};
+  ulk_rj(s->arg, res, s->iw_rj, s->w_rj, 0);
+  ++s->evals;
+  ++s->jevals;
+  for (int i = 0; i < s->nz; ++i) s->r[i] = -s->r[i];
+  if (!all_finite(s->J, s->nz * s->nz) || !all_finite(s->r, s->nz)) return UL_NONFINITE;
+  return reduced_factor(s);
 }
 
 /* Full Newton from the z given: the status, the iterations in *iters. */
@@ -254,14 +326,15 @@ static int newton_chord(solver_t* s, int max_iter, int* iters) {
     if (it >= max_iter) break;
     ++it;
     if (it == 1) {
-      if (jacobian(s, 0) != UL_OK) break;
+      if (chord_jacobian(s) != UL_OK) break;
     } else {
       ulk_r(s->arg, res, s->iw_r, s->w_r, 0);
       ++s->evals;
       for (int i = 0; i < s->nz; ++i) s->r[i] = -s->r[i];
       if (!all_finite(s->r, s->nz)) break;
     }
-    lu_apply(s->nz, s->J, s->piv, s->r);
+    if (s->reduced) reduced_apply(s);
+    else lu_apply(s->nz, s->J, s->piv, s->r);
     double err_qv, err_rest;
     if (increment(s, &err_qv, &err_rest) != UL_OK) break;
     if (it >= 2 && prev_qv > QV_FLOOR && err_qv > THETA_MAX * prev_qv) break;
@@ -278,7 +351,8 @@ static int newton_chord(solver_t* s, int max_iter, int* iters) {
  * (= Newton iterations), [4] Newton iterations in all, [5] Jacobian evaluations (= LU
  * factorizations), [6] chord steps redone by full Newton. qh, vh: k x n histories, newest
  * first; zp: np previous solutions (np <= 3), newest first; all three are advanced in place.
- * newton: UL_FULL, UL_CHORD or UL_FULL_ROWWISE. */
+ * newton: UL_FULL, UL_CHORD, UL_FULL_ROWWISE or UL_CHORD_REDUCED (the caller's promise
+ * that A = I). */
 int ul_window(int N, int n, int m, int nz, int ng, int k, const double* alpha, double h,
               const double* p, const double* gam, const double* gamdd,
               double* qh, double* vh, double* zp, int np,
@@ -298,7 +372,12 @@ int ul_window(int N, int n, int m, int nz, int ng, int k, const double* alpha, d
   double* ascale = (double*)malloc(sizeof(double) * (size_t)nz);
   for (int i = 0; i < nz; ++i) ascale[i] = i < n ? 1.0 : i < 2 * n ? 1.0 / h : 1.0 / (h * h);
   const double* arg[3] = {z, ctx, p};
-  solver_t s = {n, nz, arg, z, r, J, piv, iw_rj, iw_r, w_rj, w_r, ascale, rtol, atol, 0, 0};
+  int reduced = newton == UL_CHORD_REDUCED, nr = nz - n;
+  double* Jr = reduced ? (double*)malloc(sizeof(double) * (size_t)nr * (size_t)nr) : NULL;
+  double* rr = reduced ? (double*)malloc(sizeof(double) * (size_t)nr) : NULL;
+  solver_t s = {n, nz, arg, z, r, J, piv, iw_rj, iw_r, w_rj, w_r, ascale, rtol, atol, 0, 0,
+                reduced, nr, Jr, rr};
+  if (reduced) newton = UL_CHORD;
   int status = UL_OK, total = 0, step = 0, redone = 0;
   info[2] = -1;
   for (step = 0; step < N && status == UL_OK; ++step) {
@@ -353,6 +432,6 @@ int ul_window(int N, int n, int m, int nz, int ng, int k, const double* alpha, d
   info[5] = s.jevals;
   info[6] = redone;
   free(w_rj); free(iw_rj); free(w_r); free(iw_r); free(w_g); free(iw_g);
-  free(ctx); free(ascale); free(z); free(z0); free(r); free(J); free(piv);
+  free(ctx); free(ascale); free(z); free(z0); free(r); free(J); free(piv); free(Jr); free(rr);
   return status;
 }
