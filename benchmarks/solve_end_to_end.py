@@ -14,6 +14,11 @@ cache) and reports the wall time of each run, the best and the median, and the r
 motion's 10 s to the wall time (x real time; target >= 60). The kernel cache is the user's
 (~/.cache/ul_inverse, or UL_INVERSE_CACHE), as for any user of the command.
 
+Measured beside it in the same runs (interleaved): the same command writing the MCAP bag
+(``--out out.mcap``), and the floor of any such command here, a fresh interpreter that
+only imports numpy and casadi (``floor``: the x real time no solve from outside can beat
+on this machine, whatever the solver does).
+
 ``--baseline TREE``: also time the same command with PYTHONPATH=TREE (another copy of the
 package, e.g. the tree before a change), its runs interleaved with these (a loaded machine
 slows both alike), and compare the two outputs (the same numbers, read back as float64).
@@ -53,15 +58,19 @@ def write_motion(path: str) -> int:
     return len(t)
 
 
-def run_once(traj: str, out: str, tree: str | None = None) -> tuple[float, float, str]:
+FLOOR = [os.path.join(ROOT, '.venv', 'bin', 'python'), '-c', 'import numpy, casadi']
+
+
+def run_once(traj: str, out: str, tree: str | None = None, command: list | None = None
+             ) -> tuple[float, float, str]:
     """(wall s, CPU s of the command: user + system, its stderr)."""
     env = dict(os.environ)
     if tree:
         env['PYTHONPATH'] = os.path.abspath(tree)
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    proc = subprocess.run([CLI, 'solve', 'overhead_crane', '--trajectory', traj, '--out', out],
-                          capture_output=True, text=True, env=env)
+    proc = subprocess.run(command or [CLI, 'solve', 'overhead_crane', '--trajectory', traj,
+                                      '--out', out], capture_output=True, text=True, env=env)
     wall = time.perf_counter() - t0
     r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     if proc.returncode != 0:
@@ -81,16 +90,19 @@ def main(argv=None) -> int:
     traj, out = os.path.join(folder, 'X.csv'), os.path.join(folder, 'out.csv')
     out_base = os.path.join(folder, 'out_baseline.csv')
     rows = write_motion(traj)
+    out_mcap = os.path.join(folder, 'out.mcap')
     trees = {'this': (None, out)}
     if args.baseline:
         trees['baseline'] = (args.baseline, out_base)
-    for tree, target in trees.values():
-        run_once(traj, target, tree)          # warm-up: kernel cache, page cache
-    walls, cpus = {name: [] for name in trees}, {name: [] for name in trees}
+    extra = {'this_mcap': (None, out_mcap, None), 'floor': (None, None, FLOOR)}
+    runs = {**{k: (tree, target, None) for k, (tree, target) in trees.items()}, **extra}
+    for tree, target, command in runs.values():
+        run_once(traj, target, tree, command)   # warm-up: kernel cache, page cache
+    walls, cpus = {name: [] for name in runs}, {name: [] for name in runs}
     summary = {}
     for _ in range(args.runs):
-        for name, (tree, target) in trees.items():
-            wall, cpu, summary[name] = run_once(traj, target, tree)
+        for name, (tree, target, command) in runs.items():
+            wall, cpu, summary[name] = run_once(traj, target, tree, command)
             walls[name].append(wall)
             cpus[name].append(cpu)
     doc = {'command': f'{CLI} solve overhead_crane --trajectory X.csv --out out.csv',
@@ -108,6 +120,16 @@ def main(argv=None) -> int:
             'cpu_s': cpus[name], 'cpu_best_s': min(cpus[name]),
             'x_real_time_cpu_best': DURATION / min(cpus[name]),
             'solver_summary': summary[name]}
+    for name, (_, target, command) in extra.items():
+        w, c = walls[name], cpus[name]
+        doc[name] = {'command': ' '.join(command) if command else
+                     f'{CLI} solve overhead_crane --trajectory X.csv --out out.mcap',
+                     'wall_s': w, 'wall_best_s': min(w), 'wall_median_s': statistics.median(w),
+                     'x_real_time_best': DURATION / min(w),
+                     'x_real_time_median': DURATION / statistics.median(w),
+                     'cpu_s': c, 'cpu_best_s': min(c),
+                     'x_real_time_cpu_best': DURATION / min(c)}
+    doc['this']['share_of_floor_cpu'] = doc['floor']['cpu_best_s'] / doc['this']['cpu_best_s']
     if args.baseline:
         a, b = (np.loadtxt(p, delimiter=',', skiprows=1) for p in (out, out_base))
         doc['speedup_best'] = doc['baseline']['wall_best_s'] / doc['this']['wall_best_s']
@@ -121,7 +143,7 @@ def main(argv=None) -> int:
     doc['load_average'] = os.getloadavg()
     print(json.dumps(doc, indent=2))
     if not args.keep:
-        for p in (traj, out, out_base):
+        for p in (traj, out, out_base, out_mcap):
             if os.path.exists(p):
                 os.remove(p)
         os.rmdir(folder)

@@ -40,7 +40,8 @@ import math
 from typing import Sequence
 
 import numpy as np
-from scipy.linalg import LinAlgError, solve_banded, solveh_banded
+
+from .banded import solveh_banded
 
 EPS = np.finfo(float).eps
 SMOOTHING_RATE = 300.0   # rad/s (~50 Hz): omega_c of the smoothing within rounding
@@ -418,7 +419,8 @@ def _smoothing_correction(t: np.ndarray, D: np.ndarray, hard: np.ndarray, g: int
     _fix(H, rhs, np.flatnonzero(hard.ravel()))
     try:
         x = solveh_banded(H, rhs)
-    except LinAlgError:
+    except np.linalg.LinAlgError:
+        from scipy.linalg import solve_banded
         x = solve_banded((2 * ORDERS - 1, 2 * ORDERS - 1), _full_band(H), rhs)
     E = x.reshape(N, ORDERS) * sigma0 / hbar ** np.arange(ORDERS)
     E[hard] = 0.0

@@ -31,7 +31,6 @@ from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from .kernel import (PREDICTOR_DEPTH, STATUS_MARGIN, STATUS_OK, STATUS_TEXT, Kernel,
                      WindowOut)
@@ -50,6 +49,8 @@ RUN_IN_MIN_STEPS = 30   # the run-in has at least this many steps
 RUN_IN_REST_STEPS = 10  # run-in steps for a motion that leaves rest at t0
 STEADY_INPUT_WEIGHT = 1e-9   # steady_state: weight of u in the regularization (q, v: 1)
 STEADY_REG = 1e-6       # steady_state: weight of the pull towards the nominal guess
+EQUILIBRIUM_COND = 1e10  # rest: Newton from the nominal guess is taken where cond(J) is below
+EQUILIBRIUM_NEWTON_ITERS = 20   # ... and it converges within this many iterations
 
 
 class SolveError(ValueError):
@@ -288,13 +289,22 @@ def steady_state(problem: Problem, y: np.ndarray, yd: np.ndarray, *,
     for models whose equilibrium is not unique (a ship at rest may head anywhere).
     Least squares with the exact Jacobian (CasADi), regularized towards the model's nominal
     guess; angles (coordinates the model is 2 pi-periodic in) come out nearest the model's
-    nominal (0 where it has none)."""
+    nominal (0 where it has none). At rest, where the square system Q(q, 0, u) = 0,
+    Phi(q) = y is regular (cond(J) < EQUILIBRIUM_COND) near the guess, Newton from the guess
+    solves it directly (the root the regularized least squares converges to, without it);
+    where it is singular (a ship's free heading) the least squares chooses."""
     n, m = problem.model.n, problem.model.m
     y, yd = np.asarray(y, dtype=float), np.asarray(yd, dtype=float)
     hint = yd if np.any(yd) or direction is None else direction
     nominal = problem.nominal(y, hint)
     q0 = nominal if guess_q is None else np.asarray(guess_q, dtype=float)
     fixed_v = not np.any(yd)
+    if fixed_v:
+        found = _equilibrium_newton(problem, y, q0)
+        if found is not None:
+            q, u = _polish_equilibrium(problem, y, *found)
+            return wrap_angles(problem, q, nominal), np.zeros(n), u
+    from scipy.optimize import least_squares   # here: its import costs 0.2-0.5 s
     v0 = np.zeros(n) if fixed_v else np.linalg.lstsq(problem.C(q0), yd, rcond=None)[0]
     f = _steady_function(problem.sym, moving=not fixed_v)
     x0 = np.concatenate([q0, np.zeros(m)] if fixed_v else [q0, v0, np.zeros(m)])
@@ -390,6 +400,7 @@ def consistent_point(problem: Problem, d: np.ndarray) -> tuple[np.ndarray, np.nd
         J = f(x, gam, problem.p)[1].full()
         return np.vstack([J, np.diag(reg * weight)])
 
+    from scipy.optimize import least_squares   # here: its import costs 0.2-0.5 s
     sol = least_squares(resid, x0, jac=jac, method='lm', xtol=1e-15, ftol=1e-15, gtol=1e-15,
                         max_nfev=200)
     x = sol.x if np.all(np.isfinite(sol.x)) else x0
@@ -438,6 +449,36 @@ def _polish_equilibrium(problem: Problem, y, q, u, iters: int = 20):
         if np.max(np.abs(dx)) < 1e-14 * (1 + np.max(np.abs(xk))):
             break
     return xk[:n], xk[n:]
+
+
+def _equilibrium_newton(problem: Problem, y, q0):
+    """(q, u) of Q(q, 0, u) = 0, Phi(q) = y by Newton from (q0, 0), or None where the
+    Jacobian there or at the root is ill-conditioned (cond >= EQUILIBRIUM_COND: the rest is
+    not isolated, the least squares must choose) or Newton does not converge within
+    EQUILIBRIUM_NEWTON_ITERS iterations to 1e-12 of the size of x."""
+    sym, n = problem.sym, problem.model.n
+    f = _equilibrium_function(sym)
+    xk = np.concatenate([np.asarray(q0, dtype=float), np.zeros(problem.model.m)])
+    target = np.concatenate([np.zeros(n), y])
+    for it in range(EQUILIBRIUM_NEWTON_ITERS):
+        r, J = (np.array(a.full()) for a in f(xk, problem.p))
+        if not (np.all(np.isfinite(r)) and np.all(np.isfinite(J))):
+            return None
+        if it == 0 and not np.linalg.cond(J) < EQUILIBRIUM_COND:
+            return None
+        try:
+            dx = np.linalg.solve(J, target - r.ravel())
+        except np.linalg.LinAlgError:
+            return None
+        xk = xk + dx
+        if not np.all(np.isfinite(xk)):
+            return None
+        if np.max(np.abs(dx)) <= 1e-12 * (1.0 + np.max(np.abs(xk))):
+            J = np.array(f(xk, problem.p)[1].full())
+            if not np.linalg.cond(J) < EQUILIBRIUM_COND:
+                return None
+            return xk[:n], xk[n:]
+    return None
 
 
 _EQUILIBRIUM: dict[int, Any] = {}
