@@ -67,6 +67,8 @@ def run_once(traj: str, out: str, tree: str | None = None, command: list | None 
     env = dict(os.environ)
     if tree:
         env['PYTHONPATH'] = os.path.abspath(tree)
+    if out and out.endswith('.mcap') and os.path.exists(out):
+        os.remove(out)                          # a bag is never overwritten
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.run(command or [CLI, 'solve', 'overhead_crane', '--trajectory', traj,
