@@ -25,9 +25,6 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import os
-import shutil
-import subprocess
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -366,8 +363,18 @@ def structure_key(sym: Symbolic) -> str | None:
 
 
 def _compiler() -> str | None:
-    cc = os.environ.get('CC') or shutil.which('cc') or shutil.which('gcc') or shutil.which('clang')
+    cc = os.environ.get('CC') or _which('cc') or _which('gcc') or _which('clang')
     return cc
+
+
+def _which(name: str) -> str | None:
+    """shutil.which(name) for a bare name (the first executable file of that name on PATH),
+    without importing shutil (and with it zlib, bz2, lzma) at every start."""
+    for folder in os.get_exec_path():
+        path = os.path.join(folder, name)
+        if os.path.isfile(path) and os.access(path, os.X_OK):
+            return path
+    return None
 
 
 def build_library(cc: str, stem: str, source: Callable[[], str], what: str) -> Path:
@@ -377,6 +384,8 @@ def build_library(cc: str, stem: str, source: Callable[[], str], what: str) -> P
     lib_path = folder / f'{stem}.so'
     if lib_path.exists():
         return lib_path
+    import subprocess   # here, not at every start: only a build needs them
+    import tempfile
     folder.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=folder) as tmp:
         src = Path(tmp) / 'lib.c'

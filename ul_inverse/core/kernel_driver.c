@@ -166,11 +166,20 @@ static int lu_solve_rowwise(int nz, double* J, double* b) {
 }
 
 /* Whether all of x[0..n) are finite: x * 0 is NaN exactly for an infinite or NaN x, and NaN
- * stays in a sum (no branch per element). */
+ * stays in a sum (no branch per element). Four sums side by side: one sum is a chain of
+ * dependent additions (a latency of ~4 cycles per element, 15 % of a crane window for the
+ * 441 entries of J), four are independent and vectorize; NaN in any stays in their total. */
 static int all_finite(const double* x, int n) {
-  double acc = 0.0;
-  for (int i = 0; i < n; ++i) acc += x[i] * 0.0;
-  return acc == 0.0;
+  double a0 = 0.0, a1 = 0.0, a2 = 0.0, a3 = 0.0;
+  int i = 0;
+  for (; i + 4 <= n; i += 4) {
+    a0 += x[i] * 0.0;
+    a1 += x[i + 1] * 0.0;
+    a2 += x[i + 2] * 0.0;
+    a3 += x[i + 3] * 0.0;
+  }
+  for (; i < n; ++i) a0 += x[i] * 0.0;
+  return (a0 + a1) + (a2 + a3) == 0.0;
 }
 
 static double* work_for(int (*work)(ul_int*, ul_int*, ul_int*, ul_int*), ul_int** iw) {

@@ -363,10 +363,19 @@ def _mismatch_maps(h: np.ndarray, hbar: float) -> np.ndarray:
     return L
 
 
-def _mismatches(h: np.ndarray, D: np.ndarray) -> np.ndarray:
-    """rho (N-1, 5) of each segment from node derivatives D (N, 5), differences first."""
-    a = D[:-1] * h[:, None] ** np.arange(ORDERS)
-    diff = (D[1:] - D[:-1]) * h[:, None] ** np.arange(ORDERS)
+def _h_powers(h: np.ndarray) -> np.ndarray:
+    """h^r (N-1, 5), r = 0..4, of each segment."""
+    return h[:, None] ** np.arange(ORDERS)
+
+
+def _mismatches(h: np.ndarray, D: np.ndarray, hp: np.ndarray | None = None) -> np.ndarray:
+    """rho (N-1, 5[, m]) of each segment from node derivatives D (N, 5[, m]), differences
+    first; hp: ``_h_powers(h)`` where the caller has it."""
+    hp = _h_powers(h) if hp is None else hp
+    if D.ndim == 3:
+        hp = hp[:, :, None]
+    a = D[:-1] * hp
+    diff = (D[1:] - D[:-1]) * hp
     rho = np.empty_like(a)
     for s in range(ORDERS):
         rho[:, s] = diff[:, s] - sum(a[:, r] / math.factorial(r - s) for r in range(s + 1, ORDERS))
@@ -379,6 +388,7 @@ class _Roughness:
 
     def __init__(self, h: np.ndarray):
         self.hbar = float(np.mean(h))
+        self.hp = _h_powers(h)                                     # (N-1, 5)
         self.L = _mismatch_maps(h, self.hbar)                     # (N-1, 5, 10)
         # kappa sigma_0^2 h^-9 in the unknowns x, kappa = 1 / (sigma_0^2 hbar omega_c^10)
         self.c = np.minimum((self.hbar / h) ** 9 / (self.hbar * SMOOTHING_RATE) ** 10,
@@ -406,7 +416,7 @@ def _smoothing_correction(t: np.ndarray, D: np.ndarray, hard: np.ndarray, g: int
     h = np.diff(t)
     hbar = rough.hbar
     sigma0 = float(rounding[0])
-    rho = _mismatches(h, D) / sigma0                      # (N-1, 5)
+    rho = _mismatches(h, D, rough.hp) / sigma0            # (N-1, 5)
     # gradient of the roughness at E = 0: c_i L_i^T K rho_i
     part = -rough.c[:, None] * np.einsum('isk,is->ik', rough.KL, rho)   # (N-1, 10)
     rhs = np.zeros(ORDERS * N)
@@ -458,7 +468,8 @@ def segment_coefficients(h: np.ndarray, D: np.ndarray, E: np.ndarray) -> np.ndar
     hp = h[:, None, None] ** np.arange(ORDERS)[None, :, None]
     fact = np.array([math.factorial(r) for r in range(ORDERS)], dtype=float)[None, :, None]
     c[:, :ORDERS] = (D[:-1] + E[:-1]) * hp / fact
+    powers = _h_powers(h)
+    rho = _mismatches(h, D, powers) + _mismatches(h, E, powers)       # (N-1, 5, m)
     for j in range(m):
-        rho = _mismatches(h, D[:, :, j]) + _mismatches(h, E[:, :, j])   # (N-1, 5)
-        c[:, ORDERS:, j] = rho @ _V_INV.T
+        c[:, ORDERS:, j] = np.ascontiguousarray(rho[:, :, j]) @ _V_INV.T
     return c
