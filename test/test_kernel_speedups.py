@@ -326,27 +326,9 @@ def test_a_cached_kernel_loads_without_generating_its_source(monkeypatch, tmp_pa
 
 # --- the start-up of ul-inverse solve ----------------------------------------------------
 
-def test_the_compiled_band_solve_gives_scipys_solution():
-    from scipy.linalg import solveh_banded as scipy_solveh_banded
-    from ul_inverse.core import banded
-    rng = np.random.default_rng(7)
-    n, kd = 5000, 9
-    H = np.zeros((kd + 1, n))
-    for d in range(1, kd + 1):
-        H[kd - d, d:] = rng.normal(size=n - d)
-    H[kd] = 2.0 * kd + rng.random(n)          # diagonally dominant: positive definite
-    b = rng.normal(size=n)
-    x = banded.solveh_banded(H, b)
-    ref = scipy_solveh_banded(H, b)
-    assert np.max(np.abs(x - ref)) <= 1e-13 * np.max(np.abs(ref))
-    H[kd, 123] = -1.0                          # not positive definite: LinAlgError, as scipy's
-    with pytest.raises(np.linalg.LinAlgError):
-        banded.solveh_banded(H, b)
-
-
-def test_solve_of_a_rest_to_rest_csv_imports_no_scipy(tmp_path):
-    """scipy's import costs 0.2-0.5 s of every start: a solve from rest (the equilibrium by
-    Newton, the samples' fit by the compiled band solve) needs none of it."""
+def test_solve_of_a_rest_to_rest_csv_imports_no_scipy_optimize(tmp_path):
+    """scipy.optimize's import costs 0.2-0.5 s of every start: a solve from rest (the
+    equilibrium by Newton from the nominal guess) needs none of it."""
     import subprocess
     import sys
     traj = RestToRest([0.0, 0.0, -5.0], [1.0, 0.5, -4.5], 0.0, 4.0)
@@ -360,7 +342,7 @@ def test_solve_of_a_rest_to_rest_csv_imports_no_scipy(tmp_path):
     code = ('import sys\nfrom ul_inverse.app import cli\n'
             f'status = cli.main(["solve", "overhead_crane", "--trajectory", {str(path)!r}, '
             f'"--out", {str(tmp_path / "out.csv")!r}])\n'
-            'print(status, sorted(m for m in sys.modules if m.split(".")[0] == "scipy"))\n')
+            'print(status, sorted(m for m in sys.modules if m.startswith("scipy.optimize")))\n')
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          check=True).stdout.split()
     assert out == ['0', '[]'], out

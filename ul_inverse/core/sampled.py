@@ -41,8 +41,6 @@ from typing import Sequence
 
 import numpy as np
 
-from .banded import solveh_banded
-
 EPS = np.finfo(float).eps
 SMOOTHING_RATE = 300.0   # rad/s (~50 Hz): omega_c of the smoothing within rounding
 END_SPAN = 0.1           # s, samples used to estimate an end's missing derivatives (>= 6)
@@ -427,10 +425,10 @@ def _smoothing_correction(t: np.ndarray, D: np.ndarray, hard: np.ndarray, g: int
     for r in range(g):
         H[-1, r::ORDERS] += (sigma0 / (hbar ** r * rounding[r])) ** 2
     _fix(H, rhs, np.flatnonzero(hard.ravel()))
+    from scipy.linalg import solve_banded, solveh_banded   # here: only a fit needs them
     try:
         x = solveh_banded(H, rhs)
     except np.linalg.LinAlgError:
-        from scipy.linalg import solve_banded
         x = solve_banded((2 * ORDERS - 1, 2 * ORDERS - 1), _full_band(H), rhs)
     E = x.reshape(N, ORDERS) * sigma0 / hbar ** np.arange(ORDERS)
     E[hard] = 0.0
