@@ -99,6 +99,43 @@ def test_chord_newton_gives_the_full_newton_solution_at_fine_steps(example, dt):
     check_chord_against_full(example, dt)
 
 
+@pytest.mark.parametrize('example, dt', [('overhead_crane', 1e-3), ('elastic_arm', 1e-3),
+                                        ('rotary_crane', 2e-3), ('two_mass', 1e-2)])
+def test_eliminating_v_gives_the_solutions_of_the_whole_lu(example, dt):
+    """Chord with v eliminated from its LU (A = I) against chord with the LU of all rows: the
+    same iterations and Jacobians step by step, q to 1e-12, u to 1e-9 of its peak or to
+    what chord-dense itself is from a tight full-Newton reference (u's rounding floor)."""
+    problem, traj = problem_and_example(example)
+    assert problem.sym.identity_A
+    options = Options(dt=dt)
+    start = consistent_start(problem, traj, options)
+    z_red, out_red, _ = run(problem, traj, options, 'chord', start=start)
+    z_dense, out_dense, _ = run(problem, traj, options, 'chord-dense', start=start)
+    z_ref, _, _ = run(problem, traj, Options(dt=dt, rtol=1e-12, atol=1e-12, max_iter=40),
+                      'full', start=start)
+    assert out_red.status == out_dense.status == kernel.STATUS_OK
+    assert np.array_equal(out_red.iters, out_dense.iters)
+    assert out_red.jacobian_evaluations == out_dense.jacobian_evaluations
+    L = problem.sym.layout
+    assert np.max(np.abs(z_red[:, L.q] - z_dense[:, L.q])) <= 1e-12
+    floor = rel_max_error(z_dense[:, L.u], z_ref[:, L.u])
+    assert np.all(rel_max_error(z_red[:, L.u], z_dense[:, L.u]) <= np.maximum(1e-9, 2 * floor))
+    # v follows from q through the BDF formula in both: the same to rounding
+    assert np.max(np.abs(z_red[:, L.v] - z_dense[:, L.v])) <= 1e-9 * (
+        1.0 + np.max(np.abs(z_dense[:, L.v])))
+
+
+@pytest.mark.parametrize('example', ['ship', 'aircraft'])
+def test_where_a_is_not_the_identity_chord_is_the_whole_lu(example):
+    problem, traj = problem_and_example(example)
+    assert not problem.sym.identity_A
+    options = Options(dt=1e-2)
+    start = consistent_start(problem, traj, options)
+    z_red, _, _ = run(problem, traj, options, 'chord', steps=300, start=start)
+    z_dense, _, _ = run(problem, traj, options, 'chord-dense', steps=300, start=start)
+    assert np.array_equal(z_red, z_dense)
+
+
 @pytest.mark.parametrize('example', ['overhead_crane', 'aircraft'])
 def test_the_column_wise_lu_gives_the_numbers_of_the_row_wise_one(example):
     problem, traj = problem_and_example(example)
@@ -285,3 +322,28 @@ def test_a_cached_kernel_loads_without_generating_its_source(monkeypatch, tmp_pa
     assert kernel.structure_key(sym) == kernel.structure_key(first.sym)
     assert kernel.structure_key(sym) != kernel.structure_key(
         Problem(get_model('elastic_arm', {'links': 1})).sym)
+
+
+# --- the start-up of ul-inverse solve ----------------------------------------------------
+
+def test_solve_of_a_rest_to_rest_csv_imports_no_scipy_optimize(tmp_path):
+    """scipy.optimize's import costs 0.2-0.5 s of every start: a solve from rest (the
+    equilibrium by Newton from the nominal guess) needs none of it."""
+    import subprocess
+    import sys
+    traj = RestToRest([0.0, 0.0, -5.0], [1.0, 0.5, -4.5], 0.0, 4.0)
+    t = np.round(np.arange(201) * 2e-2, 12)
+    names = ['x', 'y', 'z']
+    header = ['t'] + names + [n + '_dot' for n in names] + [n + '_ddot' for n in names]
+    cols = [t] + [traj.derivative(t, k)[:, i] for k in range(3) for i in range(3)]
+    path = tmp_path / 'move.csv'
+    path.write_text(','.join(header) + '\n' + '\n'.join(
+        ','.join(map(repr, row)) for row in np.column_stack(cols).tolist()) + '\n')
+    code = ('import sys\nfrom ul_inverse.app import cli\n'
+            f'status = cli.main(["solve", "overhead_crane", "--trajectory", {str(path)!r}, '
+            f'"--out", {str(tmp_path / "out.csv")!r}])\n'
+            'print(status, sorted(m for m in sys.modules if m.startswith("scipy.optimize")))\n')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out == ['0', '[]'], out
+    assert (tmp_path / 'out.csv').read_text().count('\n') == 4002   # header, t0, 4000 steps
