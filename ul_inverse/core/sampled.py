@@ -57,6 +57,9 @@ MAX_ROUGHNESS_WEIGHT = 1e6   # cap of kappa sigma_0^2 h^-9: the cut-off never fa
 MAX_ROUNDING_RATIO = 1e6    # a column's rounding is at least 1e-6 of its positions' (per
                             # sample spacing): bounds the weights where a column is all zeros
 REST_ROUNDING = 1e3      # a derivative within this many roundings of 0 is zero (rest)
+END_REST_ROUNDING = 1e5  # the same at an end sample: rates a spline evaluation left there
+                         # (8e-13 of a 1.3 m/s peak: 3e3 roundings) are a rest, not a
+                         # motion the solver must continue (2e-11 of the peak, at most)
 ORDERS = 5               # node derivatives 0..4
 DEGREE = 2 * ORDERS - 1  # the Hermite segments are of degree 9
 
@@ -110,7 +113,7 @@ class Sampled:
     def _end_at_rest(self, given: list[np.ndarray], end: int, rest_ends: bool) -> bool:
         if len(given) == 1:
             return rest_ends or _positions_at_rest(self.t, given[0], self.rounding[0], end)
-        return all(np.all(np.abs(a[end]) <= REST_ROUNDING * r)
+        return all(np.all(np.abs(a[end]) <= END_REST_ROUNDING * r)
                    for a, r in zip(given[1:], self.rounding[1:]))
 
     # --- evaluation -------------------------------------------------------------------------
