@@ -13,7 +13,6 @@ import subprocess
 import sys
 import threading
 import time
-import zlib
 from pathlib import Path
 
 import pytest
@@ -31,6 +30,7 @@ pytestmark = pytest.mark.ros
 UL = str(Path(sys.executable).with_name('ul-inverse'))
 ROOT = Path(__file__).resolve().parents[1]
 START_TIMEOUT = 20.0
+HANG_GUARD = 120.0      # s: only against a hang (a replay ends by itself within ~25 s)
 
 PUBLISHER = r'''
 """Publishes numbered messages once every topic has a subscriber; logs each one."""
@@ -96,7 +96,7 @@ rclpy.shutdown()
 
 SUBSCRIBER = r'''
 """Subscribes raw to topics; writes what arrived (hex) as JSON when done."""
-import json, sys, time
+import json, os, sys, time
 import rclpy
 from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerOptions
@@ -116,10 +116,16 @@ subs = [node.create_subscription(message_class(t), name, keep(name), QoSProfile(
                                  raw=True) for name, t in spec['topics']]
 print('ready', flush=True)
 expect = spec.get('expect', {})
-end = time.monotonic() + spec.get('timeout', 20)
+# ends when everything expected came, or once told that the sender is done (the file
+# spec['stop_file'] exists: what it sent is acknowledged or lost by then); the timeout is
+# only a guard against a hang
+stop = spec.get('stop_file')
+end = time.monotonic() + spec.get('timeout', 120)
 while time.monotonic() < end:
     rclpy.spin_once(node, timeout_sec=0.05)
     if expect and all(len(got[k]) >= n for k, n in expect.items()):
+        break
+    if stop and os.path.exists(stop):
         break
 linger = time.monotonic() + spec.get('linger', 0.0)
 while time.monotonic() < linger:
@@ -132,9 +138,26 @@ rclpy.shutdown()
 
 # --- helpers ---------------------------------------------------------------------------
 
+_DOMAINS: dict[str, tuple[int, object]] = {}
+
+
 def domain_id(name: str) -> int:
-    """A ROS_DOMAIN_ID in 1..101 for this process and test."""
-    return 1 + (os.getpid() * 31 + zlib.crc32(name.encode())) % 101
+    """A ROS_DOMAIN_ID of this module's own for ``name``: reserved on this machine
+    (``reserve_domain_id``, the lock the loop's runs take too) and held until the module
+    ends, so that no other run (another copy of the suite) shares it; a hash of the pid
+    did collide with the domains of other runs."""
+    if name not in _DOMAINS:
+        from ul_inverse.loop.processes import reserve_domain_id
+        _DOMAINS[name] = reserve_domain_id()
+    return _DOMAINS[name][0]
+
+
+@pytest.fixture(scope='module', autouse=True)
+def _release_domains():
+    yield
+    for _, lock in _DOMAINS.values():
+        lock.close()
+    _DOMAINS.clear()
 
 
 def ros_env(name: str) -> dict[str, str]:
@@ -218,10 +241,25 @@ def start_subscriber(procs, tmp_path: Path, env, **spec) -> Proc:
     script = tmp_path / 'subscriber.py'
     script.write_text(SUBSCRIBER)
     spec.setdefault('out', str(tmp_path / 'received.json'))
+    spec.setdefault('stop_file', spec['out'] + '.sender-done')
     sub = Proc([sys.executable, str(script), json.dumps(spec)], env, tmp_path)
     procs.append(sub)
     sub.wait_line(lambda s: s == 'ready')
+    sub.stop_file = Path(spec['stop_file'])
     return sub
+
+
+def replay_into(procs, tmp_path: Path, env, sub: Proc, *args: str) -> Proc:
+    """``ul-inverse replay ARGS`` to its end, then the subscriber ``sub`` to its end (told
+    that the replay is done, so it does not wait on a clock of its own for what did not
+    come). The timeouts only guard against a hang: on a busy machine the start of a
+    process alone took seconds."""
+    play = Proc([UL, 'replay', *args], env, tmp_path)
+    procs.append(play)
+    assert play.wait(HANG_GUARD) == 0, play.err
+    sub.stop_file.touch()
+    assert sub.wait(HANG_GUARD) == 0, sub.err
+    return play
 
 
 def published(tmp_path: Path) -> list[tuple[str, int, int]]:
@@ -455,12 +493,8 @@ def test_replay_reproduces_the_recorded_stream_byte_for_byte(recorded, tmp_path,
             expected.setdefault(m.topic, []).append(m.data.hex())
         topics = [[name, t.type] for name, t in reader.topics.items()]
     sub = start_subscriber(procs, tmp_path, env, topics=topics,
-                           expect={k: len(v) for k, v in expected.items()}, timeout=25)
-    play = Proc([UL, 'replay', str(recorded['bag']), '--wait-for-subscribers', '15'], env,
-                tmp_path)
-    procs.append(play)
-    assert play.wait(30) == 0, play.err
-    assert sub.wait(30) == 0
+                           expect={k: len(v) for k, v in expected.items()})
+    replay_into(procs, tmp_path, env, sub, str(recorded['bag']), '--wait-for-subscribers', '15')
     got = json.loads((tmp_path / 'received.json').read_text())['got']
     assert {k: len(v) for k, v in got.items()} == {k: len(v) for k, v in expected.items()}
     assert got == expected
@@ -472,12 +506,11 @@ def test_replay_topics_plays_only_those(tmp_path, procs):
     sub = start_subscriber(procs, tmp_path, env,
                            topics=[['/control', 'sensor_msgs/msg/JointState'],
                                    ['/joint_states', 'sensor_msgs/msg/JointState']],
-                           expect={'/control': 20}, timeout=20, linger=0.5)
-    play = Proc([UL, 'replay', str(tmp_path / 'two.mcap'), '--topics', 'control',
-                 '--wait-for-subscribers', '15'], env, tmp_path)
-    procs.append(play)
-    assert play.wait(30) == 0, play.err
-    assert sub.wait(30) == 0
+                           linger=0.5)
+    # no count to stop at: the subscriber ends once the replay has ended, which it does
+    # after every subscriber acknowledged what it sent (a /joint_states sent would be in)
+    replay_into(procs, tmp_path, env, sub, str(tmp_path / 'two.mcap'), '--topics', 'control',
+                '--wait-for-subscribers', '15')
     got = json.loads((tmp_path / 'received.json').read_text())['got']
     assert got['/control'] == [d.hex() for d in data['/control']]
     assert got['/joint_states'] == []
@@ -488,12 +521,9 @@ def replay_span(procs, tmp_path, env, bag, rate) -> float:
     out = tmp_path / f'received-{rate}.json'
     sub = start_subscriber(procs, tmp_path, env, out=str(out),
                            topics=[['/control', 'sensor_msgs/msg/JointState']],
-                           expect={'/control': 41}, timeout=20)
-    play = Proc([UL, 'replay', str(bag), '--rate', str(rate), '--wait-for-subscribers', '15'],
-                env, tmp_path)
-    procs.append(play)
-    assert play.wait(30) == 0, play.err
-    assert sub.wait(30) == 0
+                           expect={'/control': 41})
+    replay_into(procs, tmp_path, env, sub, str(bag), '--rate', str(rate),
+                '--wait-for-subscribers', '15')
     times = json.loads(out.read_text())['times']['/control']
     assert len(times) == 41
     return times[-1] - times[0]
@@ -521,12 +551,9 @@ def test_replay_clock_publishes_the_bag_time(tmp_path, procs):
     sub = start_subscriber(procs, tmp_path, env,
                            topics=[['/control', 'sensor_msgs/msg/JointState'],
                                    ['/clock', 'rosgraph_msgs/msg/Clock']],
-                           expect={'/control': 41}, timeout=20)
-    play = Proc([UL, 'replay', str(tmp_path / 'one.mcap'), '--clock', '50',
-                 '--wait-for-subscribers', '15'], env, tmp_path)
-    procs.append(play)
-    assert play.wait(30) == 0, play.err
-    assert sub.wait(30) == 0
+                           expect={'/control': 41})
+    replay_into(procs, tmp_path, env, sub, str(tmp_path / 'one.mcap'), '--clock', '50',
+                '--wait-for-subscribers', '15')
     raw = json.loads((tmp_path / 'received.json').read_text())['got']['/clock']
     clocks = [deserialize_message(bytes.fromhex(h), Clock).clock for h in raw]
     ns = [c.sec * 10**9 + c.nanosec for c in clocks]
