@@ -24,3 +24,42 @@ def rms_after(problem, run, t_from: float) -> float:
 def all_finite(run) -> bool:
     return all(np.all(np.isfinite(v)) for key in ('control', 'predicted_state')
                for v in run[key].values.values())
+
+
+def newton_control(system: str, run, params: dict | None = None):
+    """(t, published u, u from Newton's laws) along the feedforward's own plan: the planned
+    states of ``/predicted_state`` (one per 5 ms tick, stamped as ``/control``), their
+    accelerations by central differences of the planned velocities, and the inputs those
+    need by equations that share no code with the model (the nominal parameters, as the
+    feedforward has them). Only interior ticks (a difference needs both neighbours).
+
+    - two_mass: the whole system's momentum, F = m1 x1'' + m2 x2'' (the spring is inside).
+    - overhead_crane: Lagrange's equations from the energies of doc/models.md
+      (test/crane_energies.py): B u = M(q) q'' - Q(q, v, 0), rows s1, s2 and l.
+    So a feedforward that publishes anything but the inputs of its own plan (scaled,
+    stale, of another time) is seen, whatever the feedback made of it in the plant."""
+    t_c, iu = np.unique(np.round(run['control'].t, 9), return_index=True)
+    t_s, iq = np.unique(np.round(run['predicted_state'].t, 9), return_index=True)
+    common, ic, is_ = np.intersect1d(t_c, t_s, return_indices=True)
+    u = run['control'].values['effort'][iu][ic]
+    q = run['predicted_state'].values['position'][iq][is_]
+    v = run['predicted_state'].values['velocity'][iq][is_]
+    t = common
+    # interior ticks whose neighbours are one tick away on both sides
+    h = np.diff(t)
+    tick = float(np.median(h))
+    ok = np.flatnonzero((np.abs(h[:-1] - tick) < 1e-6) & (np.abs(h[1:] - tick) < 1e-6)) + 1
+    a = (v[ok + 1] - v[ok - 1]) / (2 * tick)
+    q, v, u, t = q[ok], v[ok], u[ok], t[ok]
+    if system == 'two_mass':
+        p = {'m1': 1.0, 'm2': 1.0, **(params or {})}
+        u_newton = (p['m1'] * a[:, 0] + p['m2'] * a[:, 1])[:, None]
+    elif system == 'overhead_crane':
+        from crane_energies import Crane
+        crane = Crane('overhead_crane', params)
+        rows = np.array([crane.mass_matrix(qi) @ ai - crane.forces(qi, vi, np.zeros(3))
+                         for qi, vi, ai in zip(q, v, a)])
+        u_newton = np.column_stack([rows[:, 0], rows[:, 1], -crane.p['rho'] * rows[:, 2]])
+    else:
+        raise ValueError(system)
+    return t, u, u_newton

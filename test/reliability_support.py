@@ -6,6 +6,7 @@ so the tests start these with ``subprocess`` and the loop's environment):
     python test/reliability_support.py flood SPEC_JSON    goals at a fixed rate
     python test/reliability_support.py probe SPEC_JSON    what one domain's graph shows
     python test/reliability_support.py publish SPEC_JSON  numbered messages, logged
+    python test/reliability_support.py goal_at_clock SPEC_JSON  a goal sent at a sim time
 
 Each writes a JSON document to ``spec['out']`` and prints ``matched`` / ``ready`` once it
 is connected.
@@ -183,6 +184,64 @@ def publish(spec: dict[str, Any]) -> None:
     rclpy.shutdown()
 
 
+def goal_at_clock(spec: dict[str, Any]) -> None:
+    """A "start now" goal (stamp 0) to spec['to'] in spec['duration'] s, published the
+    moment /clock reaches spec['at'] s: matched with the feedforward beforehand (printing
+    ``matched``), so that what decides when it arrives is the simulated time, not how long
+    a process takes to start on a busy machine. Prints ``sent at clock T`` (the clock it
+    saw then), then waits for the acknowledgement (``acked``)."""
+    from ul_inverse.ros.common import prepare_environment
+    prepare_environment()
+    import numpy as np
+    from rclpy.duration import Duration
+    from rclpy.qos import (DurabilityPolicy, QoSProfile, ReliabilityPolicy,
+                           qos_profile_sensor_data)
+    from rosgraph_msgs.msg import Clock
+    from trajectory_msgs.msg import JointTrajectory
+    from ul_inverse.ros.messages import goal_msg
+    rclpy, node = _init('goal_at_clock')
+    # reliable and transient-local as ``ul-inverse goal`` (compatible with any reader)
+    pub = node.create_publisher(JointTrajectory, spec.get('topic', 'desired_outputs'),
+                                QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                           durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    clock = {'t': -1.0}
+
+    def on_clock(msg):
+        clock['t'] = msg.clock.sec + msg.clock.nanosec * 1e-9
+    node.create_subscription(Clock, '/clock', on_clock, qos_profile_sensor_data)
+    end = time.monotonic() + spec.get('timeout', 60.0)
+
+    def matched() -> bool:
+        infos = node.get_subscriptions_info_by_topic(pub.topic_name)
+        return (any(i.node_name == 'feedforward' for i in infos)
+                and pub.get_subscription_count() >= len(infos))
+    while not matched():
+        if time.monotonic() > end:
+            print('no feedforward', flush=True)
+            sys.exit(3)
+        rclpy.spin_once(node, timeout_sec=0.02)
+    settle = time.monotonic() + 0.5      # the reader's side of the match too
+    while time.monotonic() < settle:
+        rclpy.spin_once(node, timeout_sec=0.02)
+    print('matched', flush=True)
+    while clock['t'] < spec['at']:
+        if time.monotonic() > end:
+            print(f'the clock did not reach {spec["at"]} s (at {clock["t"]})', flush=True)
+            sys.exit(4)
+        rclpy.spin_once(node, timeout_sec=0.01)
+    y = np.array([spec['to']], dtype=float)
+    pub.publish(goal_msg(list(spec['names']), [spec['duration']], y, np.zeros_like(y),
+                         np.zeros_like(y)))
+    print(f'sent at clock {clock["t"]:.6f}', flush=True)
+    pub.wait_for_all_acked(Duration(seconds=10.0))
+    print('acked', flush=True)
+    hold = time.monotonic() + spec.get('hold', 1.0)     # (the recorder's latched copy)
+    while time.monotonic() < hold:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    node.destroy_node()
+    rclpy.shutdown()
+
+
 def sent(log: Path) -> list[tuple[int, int]]:
     """(number, time_ns) of what a ``publish`` helper sent."""
     return [(int(i), int(t)) for i, t in (line.split() for line in log.read_text().splitlines()
@@ -277,4 +336,5 @@ def wait_for_text(log: Path, text: str, timeout: float) -> bool:
 
 
 if __name__ == '__main__':
-    {'flood': flood, 'probe': probe, 'publish': publish}[sys.argv[1]](json.loads(sys.argv[2]))
+    {'flood': flood, 'probe': probe, 'publish': publish,
+     'goal_at_clock': goal_at_clock}[sys.argv[1]](json.loads(sys.argv[2]))

@@ -1,30 +1,57 @@
 """A goal replaced mid-motion, over DDS: the crane is moving to one target when a second
 goal ("start now") arrives; the plan is spliced where it is."""
+import os
+import re
+
 import numpy as np
 import pytest
 
 from ul_inverse.app.demo import scenario, tracking
+from ul_inverse.loop.processes import discovery_profile, reserve_domain_id
 from loop_support import all_finite, loop_run
+from reliability_support import start_helper, wait_for_text
 
 pytestmark = pytest.mark.ros
+
+SECOND_AT = 1.5        # s simulated: the second goal is sent then (the first runs 0.5-6.5 s)
 
 
 def test_a_goal_replaced_mid_motion_keeps_u_smooth_and_the_plant_on_track(tmp_path):
     sc = scenario('overhead_crane')
-    second = ['goal', 'overhead_crane', '--to', '-1.0', '0.5', '-2.0', '--duration', '4',
-              '--wait']
-    # paced at real time, so that the second goal (sent 1 s after the first) comes in
-    # mid-motion
+    # the second goal ("start now") is sent the moment the simulated clock reaches
+    # SECOND_AT, by a sender matched with the feedforward beforehand: when it comes in is
+    # a simulated time, not the time a goal process takes to start on a busy machine (the
+    # plant paced at real time, so that the clock does not run away while it travels)
     # about the splice, not the limits: the second goal needs 460 N of F1 (measured), beyond
     # config/limits/overhead_crane.yaml, so neither node applies limits here
-    res, run, model, problem = loop_run(sc, tmp_path, extra_goals=[(1.0, second)],
-                                        sim_duration=9.0, ff_params={'limits_file': 'none'},
-                                        plant_params={'real_time_factor': 1.0,
-                                                      'limits_file': 'none'})
+    domain, lock = reserve_domain_id()
+    env = {'ROS_DOMAIN_ID': str(domain)}
+    helper_env = dict(os.environ, **env, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+                      PYTHONUNBUFFERED='1')
+    if discovery_profile() is not None:
+        helper_env.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', str(discovery_profile()))
+    log = tmp_path / 'second.log'
+    second = start_helper('goal_at_clock', {'names': ['x', 'y', 'z'], 'to': [-1.0, 0.5, -2.0],
+                                            'duration': 4.0, 'at': SECOND_AT,
+                                            'timeout': 180.0}, helper_env, log)
+    try:
+        res, run, model, problem = loop_run(sc, tmp_path, sim_duration=9.0, env=env,
+                                            ff_params={'limits_file': 'none'},
+                                            plant_params={'real_time_factor': 1.0,
+                                                          'limits_file': 'none'})
+        assert wait_for_text(log, 'acked', 30.0), log.read_text()
+    finally:
+        if second.poll() is None:
+            second.kill()
+        second.wait()
+        lock.close()
+    t_sent = float(re.search(r'sent at clock (\S+)', log.read_text()).group(1))
     status = run['status'][-1]
     assert status['goals_accepted'] == '2', status
     t_s = float(status['goal_t_splice'])
-    assert 0.6 < t_s < 6.0, f'the second goal came after the first had ended (t_s={t_s})'
+    print(f'second goal sent at the clock {t_sent:.3f} s, spliced at {t_s:.3f} s')
+    # taken when it came, mid-motion (the first goal runs from 0.5 s to 6.5 s)
+    assert SECOND_AT <= t_sent and t_sent - 0.05 <= t_s <= t_sent + 1.0, (t_sent, t_s)
     # u at the feedforward's ticks (5 ms): the step across the splice against the new
     # motion's own steps after it
     t, idx = np.unique(np.round(run['control'].t, 6), return_index=True)
