@@ -127,16 +127,33 @@ def test_with_the_default_discovery_the_hosts_do_not_see_each_other(link, tmp_pa
         loop.start('plant_a', PLANT)
         loop.start('plant_b', PLANT)
         assert loop.wait_for_log('plant_a', FIRST, PROBE_WAIT), loop.tail('plant_a')
-        t_local = time.monotonic() - loop.procs['plant_a'].started
-        # the positive signal first (A got control), then B is given three times as long
-        # as A needed (at least APART_WAIT), so a merely slow discovery is not "apart"
-        time.sleep(max(APART_WAIT, 3.0 * t_local))
+        assert loop.wait_for_log('plant_b', 'start at outputs', PROBE_WAIT), \
+            loop.tail('plant_b')
+        # the positive signals first: A got control, and B runs (its node is up); then B
+        # is given three times as long from its own start-up as A needed from its own (at
+        # least APART_WAIT), by the nodes' log times, so that neither a slow discovery nor
+        # a B slower to start than A (a busy machine) passes for "apart"
+        a_ready = _log_time(loop.tail('plant_a', 200), 'start at outputs')
+        t_local = _log_time(loop.tail('plant_a', 200), FIRST) - a_ready
+        b_ready = _log_time(loop.tail('plant_b', 200), 'start at outputs')
+        while time.time() < b_ready + max(APART_WAIT, 3.0 * t_local):
+            time.sleep(0.1)
         log_b = loop.tail('plant_b', 200)
-        apart = time.monotonic() - loop.procs['plant_b'].started
-    print(f'\nLOCALHOST: the plant on A had control {t_local:.1f} s after its start, the plant '
-          f'on B none in {apart:.1f} s')
+        apart = time.time() - b_ready
+    print(f'\nLOCALHOST: the plant on A had control {t_local:.1f} s after it was up, the plant '
+          f'on B none in {apart:.1f} s after it was up')
     assert 'start at outputs' in log_b                  # it ran all along
     assert FIRST not in log_b, log_b
+
+
+def _log_time(log: str, text: str) -> float:
+    """The wall time (s since the epoch) of the first ROS log line with ``text``."""
+    for line in log.splitlines():
+        if text in line:
+            m = re.search(r'\[(\d+\.\d+)\]', line)
+            assert m, line
+            return float(m.group(1))
+    raise AssertionError(f'no line with {text!r}:\n{log}')
 
 
 def test_static_peers_on_one_host_alone_join_them(link, tmp_path):
