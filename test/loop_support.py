@@ -26,26 +26,9 @@ def all_finite(run) -> bool:
                for v in run[key].values.values())
 
 
-def newton_control(system: str, run, params: dict | None = None):
-    """(t, published u, u from Newton's laws) along the feedforward's own plan: the planned
-    states of ``/predicted_state`` (one per 5 ms tick, stamped as ``/control``), their
-    accelerations by central differences of the planned velocities, and the inputs those
-    need by equations that share no code with the model (the nominal parameters, as the
-    feedforward has them). Only interior ticks (a difference needs both neighbours).
-
-    - two_mass: the whole system's momentum, F = m1 x1'' + m2 x2'' (the spring is inside).
-    - overhead_crane: Lagrange's equations from the energies of doc/models.md
-      (test/crane_energies.py): B u = M(q) q'' - Q(q, v, 0), rows s1, s2 and l.
-    So a feedforward that publishes anything but the inputs of its own plan (scaled,
-    stale, of another time) is seen, whatever the feedback made of it in the plant."""
-    t_c, iu = np.unique(np.round(run['control'].t, 9), return_index=True)
-    t_s, iq = np.unique(np.round(run['predicted_state'].t, 9), return_index=True)
-    common, ic, is_ = np.intersect1d(t_c, t_s, return_indices=True)
-    u = run['control'].values['effort'][iu][ic]
-    q = run['predicted_state'].values['position'][iq][is_]
-    v = run['predicted_state'].values['velocity'][iq][is_]
-    t = common
-    # interior ticks whose neighbours are one tick away on both sides
+def _newton(system: str, t, q, v, u, params: dict | None = None):
+    """(t, u, u from Newton's laws) at the interior samples of a uniform grid (see
+    newton_control)."""
     h = np.diff(t)
     tick = float(np.median(h))
     ok = np.flatnonzero((np.abs(h[:-1] - tick) < 1e-6) & (np.abs(h[1:] - tick) < 1e-6)) + 1
@@ -63,3 +46,59 @@ def newton_control(system: str, run, params: dict | None = None):
     else:
         raise ValueError(system)
     return t, u, u_newton
+
+
+def newton_control(system: str, run, params: dict | None = None):
+    """(t, published u, u from Newton's laws) along the feedforward's own plan: the planned
+    states of ``/predicted_state`` (one per 5 ms tick, stamped as ``/control``), their
+    accelerations by central differences of the planned velocities, and the inputs those
+    need by equations that share no code with the model (the nominal parameters, as the
+    feedforward has them). Only interior ticks (a difference needs both neighbours).
+
+    - two_mass: the whole system's momentum, F = m1 x1'' + m2 x2'' (the spring is inside).
+    - overhead_crane: Lagrange's equations from the energies of doc/models.md
+      (test/crane_energies.py): B u = M(q) q'' - Q(q, v, 0), rows s1, s2 and l.
+    So a feedforward that publishes anything but the inputs of its own plan (scaled,
+    stale, of another time) is seen, whatever the feedback made of it in the plant."""
+    t_c, iu = np.unique(np.round(run['control'].t, 9), return_index=True)
+    t_s, iq = np.unique(np.round(run['predicted_state'].t, 9), return_index=True)
+    common, ic, is_ = np.intersect1d(t_c, t_s, return_indices=True)
+    return _newton(system, common, run['predicted_state'].values['position'][iq][is_],
+                   run['predicted_state'].values['velocity'][iq][is_],
+                   run['control'].values['effort'][iu][ic], params)
+
+
+def newton_plans(system: str, bag: Path, model, params: dict | None = None):
+    """(u, u from Newton's laws) over every plan of the run: each ``/control_plan`` (the
+    inputs the plant applies) against the states of the ``/plan`` of the same stamp, as in
+    newton_control; stacked."""
+    from ul_inverse.app.demo import _decoder
+    from ul_inverse.bag.reader import BagReader
+    decode = _decoder()
+
+    def arrays(msg, names, fields):
+        idx = [list(msg.joint_names).index(n) for n in names]
+        ns0 = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        t = np.array([ns0 + p.time_from_start.sec * 10**9 + p.time_from_start.nanosec
+                      for p in msg.points]) / 1e9
+        return ns0, t, [np.array([np.asarray(getattr(p, f))[idx] for p in msg.points])
+                        for f in fields]
+    plans, controls = {}, {}
+    with BagReader(bag) as reader:
+        for m in reader.messages():
+            if m.topic == '/plan':
+                ns0, t, (q, v) = arrays(decode(m.data, m.type), model.q_names,
+                                        ('positions', 'velocities'))
+                plans[ns0] = (t, q, v)
+            elif m.topic == '/control_plan':
+                ns0, t, (u,) = arrays(decode(m.data, m.type), model.u_names, ('effort',))
+                controls[ns0] = (t, u)
+    us, uns = [], []
+    for ns0 in sorted(set(plans) & set(controls)):
+        (t, q, v), (tu, u) = plans[ns0], controls[ns0]
+        if len(t) < 3 or not np.array_equal(t, tu):
+            continue
+        _, ui, un = _newton(system, t, q, v, u, params)
+        us.append(ui)
+        uns.append(un)
+    return np.vstack(us), np.vstack(uns), len(us)

@@ -7,9 +7,13 @@ import numpy as np
 import pytest
 
 from ul_inverse.app.demo import scenario
-from loop_support import all_finite, loop_run, rms_after
+from loop_support import all_finite, loop_run, newton_control, newton_plans, rms_after
 
 pytestmark = pytest.mark.ros
+
+NEWTON_BOUND = 2e-4     # of the peak of F, /control at 5 ms ticks: measured 6.0e-5
+PLAN_BOUND = 3e-3       # the plans' rows (coarser, so the differences less exact): 9.7e-4
+# (with the dynamic feedforward scaled to 80 % (tried, not kept) both are 0.2)
 
 
 @pytest.mark.parametrize('system, links, exact_plant, bound', [
@@ -37,19 +41,48 @@ def test_the_plant_tracks_the_goal_despite_mismatch_and_offset(tmp_path, system,
     # while the plant waits for the goal)
     t = np.unique(run['control'].t)
     assert np.allclose(np.diff(t), 0.005, atol=1e-9)
+    if system == 'two_mass':
+        # the feedforward itself, not only the tracking the feedback makes of it: the
+        # published F against F = m1 x1'' + m2 x2'' along its own planned states
+        _, u, u_newton = newton_control(system, run)
+        err = float(np.max(np.abs(u - u_newton)) / np.max(np.abs(u_newton)))
+        print(f'published F against Newton along the plan: max {err:.3g} of the peak '
+              f'{np.max(np.abs(u_newton)):.3g} N')
+        assert err <= NEWTON_BOUND
+        # and what the plant applies: every plan's inputs against its own states
+        u, u_newton, plans = newton_plans(system, res.bag, model)
+        err = float(np.max(np.abs(u - u_newton)) / np.max(np.abs(u_newton)))
+        print(f'{plans} plans: F against Newton, max {err:.3g} of the peak')
+        assert plans > 10 and err <= PLAN_BOUND
 
 
 def test_the_plant_goes_on_at_real_time_when_the_feedforward_stops_answering(tmp_path):
-    import time
+    """The positive signal first: the plant has had control from the feedforward (in
+    lockstep), then the feedforward stops answering at once (SIGSTOP: a hung process, no
+    shutdown to wait for, its readers still in the graph); the plant goes on at real time
+    and ends its 2.5 s by itself. No wall-clock sleep decides what happened first."""
+    import os
+    import re
+    import signal
     from ul_inverse.loop.processes import Loop, ros_args
     with Loop(tmp_path / 'logs') as loop:
-        loop.start('feedforward', ['feedforward', 'two_mass', *ros_args({'use_sim_time': True})])
+        ff = loop.start('feedforward', ['feedforward', 'two_mass',
+                                        *ros_args({'use_sim_time': True})])
+        assert loop.wait_for_log('feedforward', 'holding', 60), loop.tail('feedforward')
         loop.start('plant', ['plant', 'two_mass', *ros_args({
             'sim_time': True, 'duration': 2.5, 'real_time_factor': 1.0,
             'lockstep_timeout': 0.5})])
-        assert loop.wait_for_log('plant', 'start at outputs', 60), loop.tail('plant')
-        time.sleep(1.0)
-        loop.stop('feedforward')
-        assert loop.wait('plant', 20) == 0, loop.tail('plant')
-        log = loop.tail('plant')
-    assert 'going on at real time without' in log and 'ran 2.5 s: done' in log
+        assert loop.wait_for_log('plant', 'first control from the feedforward', 60), \
+            loop.tail('plant')
+        os.kill(ff.pid, signal.SIGSTOP)
+        try:
+            assert loop.wait('plant', 60) == 0, loop.tail('plant')
+        finally:
+            os.kill(ff.pid, signal.SIGCONT)
+        log = loop.tail('plant', 200)
+    first = log.index('first control from the feedforward')
+    m = re.search(r'no control for t=(\S+) s within \S+ s: going on at real time without',
+                  log)
+    assert m and m.start() > first, log        # after the feedforward had answered
+    assert 0.0 < float(m.group(1)) < 2.5, log   # mid-run, the lockstep part before it
+    assert 'ran 2.5 s: done' in log
