@@ -170,11 +170,15 @@ def publish(spec: dict[str, Any]) -> None:
             time.sleep(0.01)
         time.sleep(0.5)
     print('publishing', flush=True)
+    seen = None      # when this side first saw a subscriber (its half of discovery)
     with open(spec['log'], 'w') as log:
         for i in range(spec['count']):
             pub.publish(JointState(name=[spec['tag']], position=[float(i)]))
             log.write(f'{i} {time.time_ns()}\n')
             log.flush()
+            if seen is None and pub.get_subscription_count() > 0:
+                seen = time.time_ns()
+                print(f'subscriber seen at {seen}', flush=True)
             time.sleep(spec['period'])
     print('published', flush=True)
     end = time.monotonic() + spec.get('hold', 0.0)

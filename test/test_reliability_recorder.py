@@ -115,7 +115,10 @@ def test_a_volatile_sender_after_a_latched_one_is_recorded_and_nothing_twice(dom
 def test_a_sender_joining_a_recorded_topic_is_recorded_within_seconds(domain, tmp_path):
     """The sender publishes at once, without waiting for the recorder to see it: what is
     lost is what it sent before discovery matched the two (the discovery profile that
-    nodes/common.py sets by default keeps that short)."""
+    nodes/common.py sets by default keeps that short). Against the sender's own half of
+    the same discovery (when it first saw the recorder's subscription), not against the
+    clock alone: the recorder took its messages no later than 1 s after that."""
+    import re
     rec, bag, log = record(domain, tmp_path, 'control')
     first, _ = publisher(domain, tmp_path, 'first', count=800, period=0.01, wait=START)
     assert wait_for_text(log, 'recording /control', START), log.read_text()
@@ -127,7 +130,11 @@ def test_a_sender_joining_a_recorded_topic_is_recorded_within_seconds(domain, tm
     numbers = recorded(bag, '/control')['joining']
     times = dict(sent(sent_log))
     lost_s = (times[numbers[0]] - times[0]) / 1e9
+    m = re.search(r'subscriber seen at (\d+)', (tmp_path / 'joining.log').read_text())
+    assert m, (tmp_path / 'joining.log').read_text()
+    seen_s = (int(m.group(1)) - times[0]) / 1e9
     print(f'joining sender: the first {numbers[0]} messages ({lost_s:.2f} s) before the '
-          'recorder matched it, all the rest recorded')
+          f'recorder matched it, all the rest recorded; it saw the recorder after '
+          f'{seen_s:.2f} s')
     assert numbers == list(range(numbers[0], 3000))
-    assert lost_s < 2.5
+    assert lost_s <= seen_s + 1.0
