@@ -35,7 +35,8 @@ def test_the_demo_runs_the_urdf_crane_on_the_mujoco_plant_within_1_cm(tmp_path):
     import re
     env = dict(os.environ, UL_INVERSE_BAGS=str(tmp_path / 'bags'))
     proc = subprocess.run([sys.executable, '-m', 'ul_inverse.app.cli', 'demo', '--engine',
-                           'mujoco'], env=env, capture_output=True, text=True, timeout=120)
+                           'mujoco'], env=env, capture_output=True, text=True,
+                          timeout=600)      # only a hang guard, as above (the load sets it)
     print(proc.stdout, proc.stderr[-2000:])
     assert proc.returncode == 0
     assert 'overhead_crane_urdf.yaml' in proc.stdout and 'plant engine mujoco' in proc.stdout

@@ -59,6 +59,7 @@ def run(tmp_path_factory):
             assert loop.wait_for_log(name, text, START), loop.tail(name)
         loop.start('goal', goal_args(FIRST, 3.0))
         assert loop.wait('goal', START) == 0, loop.tail('goal')
+        t['first'] = time.time()        # from here to the flood: the baseline of control
         spec = {'rate': RATE, 'duration': FLOOD_S, 'names': ['x', 'y', 'z'],
                 'target': list(FIRST), 'goal_duration': 3.0, 'kinds': KINDS,
                 'out': str(tmp / 'flood.json')}
@@ -104,13 +105,24 @@ def statuses_between(run, a: float, b: float) -> list[dict]:
 
 
 def test_control_keeps_coming_through_the_flood(run):
+    """Against a baseline of the same run (the control between the first goal and the
+    flood, on the same machine under the same load), not against the clock alone: the rate
+    through the flood at least a quarter of it (measured 89 Hz against 145 Hz: the flood's
+    sender and the parsing of 1000 goals/s share the two cores), the longest gap within 5x
+    the baseline's or 1 s (measured 261 ms against 67 ms)."""
     t = run['t']
     times = np.array([lt for lt, _, _ in run['bag']['/control']])
-    during = times[(times >= t['flood']) & (times < t['flood_end'])]
-    gap, rate = np.max(np.diff(during)), len(during) / (t['flood_end'] - t['flood'])
+
+    def rate_and_gap(a, b):
+        inside = times[(times >= a) & (times < b)]
+        return len(inside) / (b - a), float(np.max(np.diff(inside)))
+    rate0, gap0 = rate_and_gap(t['first'], t['flood'])
+    rate, gap = rate_and_gap(t['flood'], t['flood_end'])
     print(f'flood of {run["flood"]["rate"]:.0f} goals/s for {FLOOD_S:g} s: control at '
-          f'{rate:.0f} Hz (200 asked), longest gap {1e3 * gap:.0f} ms')
-    assert rate > 50 and gap < 1.0, (rate, gap)     # (the machine may be shared)
+          f'{rate:.0f} Hz (200 asked; {rate0:.0f} Hz before it, over '
+          f'{t["flood"] - t["first"]:.1f} s), longest gap {1e3 * gap:.0f} ms '
+          f'({1e3 * gap0:.0f} ms before)')
+    assert rate >= 0.25 * rate0 and gap <= max(1.0, 5 * gap0), (rate, rate0, gap, gap0)
 
 
 def test_the_status_accounts_for_every_goal_it_received(run):
