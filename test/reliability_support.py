@@ -180,6 +180,8 @@ def publish(spec: dict[str, Any]) -> None:
                 seen = time.time_ns()
                 print(f'subscriber seen at {seen}', flush=True)
             time.sleep(spec['period'])
+    from rclpy.duration import Duration
+    pub.wait_for_all_acked(Duration(seconds=10.0))   # (the last ones reach the readers)
     print('published', flush=True)
     end = time.monotonic() + spec.get('hold', 0.0)
     while time.monotonic() < end:

@@ -33,7 +33,7 @@ from ..bag.metadata import Topic
 from ..bag.qos import QosProfile, accepts, for_subscription, from_rclpy, to_rclpy
 from ..bag.schemas import message_class
 from ..bag.writer import FLUSH_PERIOD_S, BagSink, BagWriter, WriterOptions
-from .common import StopFlag, make_executor, ros_session, spin, spin_for, split_ros_args
+from .common import StopFlag, make_executor, ros_session, spin, split_ros_args
 
 PROG = 'ul-inverse record'
 NODE_NAME = 'recorder'
@@ -44,12 +44,35 @@ DEFAULT_TOPICS: tuple[str, ...] = (
     '/clock')
 # how often the graph is polled for new publishers [s]
 DISCOVERY_PERIOD_S = 0.2
-# after a stop request: how long to take what already arrived before closing [s]
+# after a stop request, what was sent before it is taken before closing: at least DRAIN_S,
+# then until DRAIN_QUIET_S pass with no message sent before the stop (the readers' queues
+# hold no more of them: a spin returns at once while anything waits), at most DRAIN_MAX_S
+# [s]. By what comes, not a fixed time: on a busy machine 0.3 s took only part of what the
+# readers held (the last 17 of 300 messages, acknowledged by the reader, were lost)
 DRAIN_S = 0.3
+DRAIN_QUIET_S = 0.25
+DRAIN_MAX_S = 10.0
 READY_PREFIX = 'recorder: recording '
 # while a subscription is replaced (a publisher joined with a weaker QoS): messages
 # remembered to write a sample that comes in through both subscriptions once
 DEDUPE_MAX = 10_000
+
+
+def drain(executor: Any, node: Any) -> None:
+    """Take what was sent before the stop (see DRAIN_S): spin until no such message came
+    for DRAIN_QUIET_S, after at least DRAIN_S and for at most DRAIN_MAX_S."""
+    import rclpy
+    node.stop_ns = time.time_ns()
+    start = last_change = time.monotonic()
+    last = node.received_before_stop
+    while rclpy.ok(context=executor.context):
+        now = time.monotonic()
+        if now - start >= DRAIN_MAX_S or (now - start >= DRAIN_S
+                                          and now - last_change >= DRAIN_QUIET_S):
+            return
+        executor.spin_once(timeout_sec=0.01)
+        if node.received_before_stop != last:
+            last, last_change = node.received_before_stop, time.monotonic()
 
 
 @dataclass
@@ -85,6 +108,8 @@ class RecorderNode(Node):
         self.options = options
         self.wanted = {self.resolve_topic_name(t) for t in options.topics}
         self.received = 0
+        self.stop_ns: int | None = None       # set by drain(): wall time of the stop
+        self.received_before_stop = 0         # messages sent before it, taken after it
         self.skipped: set[str] = set()
         self.recording: dict[str, Recorded] = {}
         self.sim_time = bool(self.get_parameter('use_sim_time').value)
@@ -183,6 +208,8 @@ class RecorderNode(Node):
             log_time = info.get('received_timestamp') or time.time_ns()
         self.writer.write(channel, data, log_time, info.get('source_timestamp') or log_time)
         self.received += 1
+        if self.stop_ns is not None and (info.get('source_timestamp') or 0) <= self.stop_ns:
+            self.received_before_stop += 1
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -261,7 +288,7 @@ def record(writer: BagSink, options: RecorderOptions, ros_args: Sequence[str] = 
         try:
             reason = spin(executor, stop, until=done, on_tick=writer.maybe_flush)
             if reason == 'signal' and not node.full:
-                spin_for(executor, DRAIN_S)
+                drain(executor, node)
         except DiskFullError as exc:
             return exc
         except BagError as exc:
