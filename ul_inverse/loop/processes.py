@@ -183,7 +183,10 @@ class Loop:
                             f'{self.tail(name)}') from None
 
     def stop(self, name: str, grace: float = STOP_GRACE) -> int | None:
-        """SIGINT, then SIGTERM, then SIGKILL (each after ``grace`` s) to ``name``'s pid."""
+        """SIGINT, then SIGTERM, then SIGKILL (each after ``grace`` s) to ``name``'s pid;
+        then SIGKILL to what is left of its process group (every process here starts a
+        session of its own: the nodes of a ``ros2 launch`` killed before it could stop
+        them would run on)."""
         proc = self.procs[name]
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
             if not proc.running():
@@ -196,6 +199,10 @@ class Loop:
                 proc.popen.wait(timeout=grace)
             except subprocess.TimeoutExpired:
                 continue
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass                                # (the group is empty: the usual case)
         return proc.popen.poll()
 
     def stop_all(self, grace: float = STOP_GRACE) -> dict[str, int | None]:
@@ -213,8 +220,7 @@ class Loop:
             except subprocess.TimeoutExpired:
                 pass
         for p in running:
-            if p.running():
-                self.stop(p.name, grace)
+            self.stop(p.name, grace)            # (stragglers; then each one's group)
         return {name: p.popen.poll() for name, p in self.procs.items()}
 
     def tail(self, name: str, lines: int = 30) -> str:
