@@ -109,6 +109,7 @@ class Sampled:
         base, corr = node_derivatives(t, given, self.rounding, self.rest)
         self.D = base + corr                                            # (N, 5, m)
         self.c = segment_coefficients(self.h, base, corr)               # (N-1, 10, m)
+        self._rests: list[tuple[float, float]] | None = None
 
     def _end_at_rest(self, given: list[np.ndarray], end: int, rest_ends: bool) -> bool:
         if len(given) == 1:
@@ -193,7 +194,13 @@ class Sampled:
         """Intervals [t_a, t_b] where the curve is at rest to the 4th derivative, every output
         at once: runs of stops joined by holds (a single stop: t_a = t_b). Positions alone
         place a hold's end only to within the rounding of the first moving samples, and
-        their derivatives beyond the 4th are noise: none (the method is not restarted)."""
+        their derivatives beyond the 4th are noise: none (the method is not restarted).
+        Found once (the planner asks at every window)."""
+        if self._rests is None:
+            self._rests = self._find_rests()
+        return list(self._rests)
+
+    def _find_rests(self) -> list[tuple[float, float]]:
         if self.given == 1:
             return []
         D = self.D
