@@ -300,9 +300,10 @@ def steady_state(problem: Problem, y: np.ndarray, yd: np.ndarray, *,
     q0 = nominal if guess_q is None else np.asarray(guess_q, dtype=float)
     fixed_v = not np.any(yd)
     if fixed_v:
-        found = _equilibrium_newton(problem, y, q0)
-        if found is not None:
-            q, u = _polish_equilibrium(problem, y, *found)
+        q, u, found = _equilibrium_newton(problem, y, q0, np.zeros(m),
+                                          max_cond=EQUILIBRIUM_COND)
+        if found:
+            q, u = _polish_equilibrium(problem, y, q, u)
             return wrap_angles(problem, q, nominal), np.zeros(n), u
     from scipy.optimize import least_squares   # here: its import costs 0.2-0.5 s
     v0 = np.zeros(n) if fixed_v else np.linalg.lstsq(problem.C(q0), yd, rcond=None)[0]
@@ -435,50 +436,45 @@ def _derivative_array(sym: Symbolic):
 
 def _polish_equilibrium(problem: Problem, y, q, u, iters: int = 20):
     """Newton on the square system Q(q, 0, u) = 0, Phi(q) = y (removes the regularization)."""
-    sym, n = problem.sym, problem.model.n
-    f = _equilibrium_function(sym)
-    xk = np.concatenate([q, u])
-    for _ in range(iters):
-        r, J = (np.array(a.full()) for a in f(xk, problem.p))
-        r = r.ravel() - np.concatenate([np.zeros(n), y])
-        try:
-            dx = np.linalg.lstsq(J, -r, rcond=None)[0]
-        except np.linalg.LinAlgError:
-            break
-        xk = xk + dx
-        if np.max(np.abs(dx)) < 1e-14 * (1 + np.max(np.abs(xk))):
-            break
-    return xk[:n], xk[n:]
+    q, u, _ = _equilibrium_newton(problem, y, q, u, iters=iters, tol=1e-14)
+    return q, u
 
 
-def _equilibrium_newton(problem: Problem, y, q0):
-    """(q, u) of Q(q, 0, u) = 0, Phi(q) = y by Newton from (q0, 0), or None where the
-    Jacobian there or at the root is ill-conditioned (cond >= EQUILIBRIUM_COND: the rest is
-    not isolated, the least squares must choose) or Newton does not converge within
-    EQUILIBRIUM_NEWTON_ITERS iterations to 1e-12 of the size of x."""
+def _equilibrium_newton(problem: Problem, y, q, u, *, iters: int = EQUILIBRIUM_NEWTON_ITERS,
+                        tol: float = 1e-12, max_cond: float | None = None):
+    """(q, u, converged): Newton on Q(q, 0, u) = 0, Phi(q) = y from (q, u), until a step is
+    below ``tol`` of the size of x (least-squares steps). With ``max_cond``, strict: not
+    converged (and the start returned) where the Jacobian at the start or at the root has
+    cond >= max_cond (the rest is not isolated: the least squares must choose), where a
+    value is not finite or within ``iters`` iterations (square solves)."""
     sym, n = problem.sym, problem.model.n
     f = _equilibrium_function(sym)
-    xk = np.concatenate([np.asarray(q0, dtype=float), np.zeros(problem.model.m)])
+    x0 = np.concatenate([np.asarray(q, dtype=float), np.asarray(u, dtype=float)])
     target = np.concatenate([np.zeros(n), y])
-    for it in range(EQUILIBRIUM_NEWTON_ITERS):
+    strict = max_cond is not None
+    failed = (x0[:n], x0[n:], False)
+    xk = x0
+    for it in range(iters):
         r, J = (np.array(a.full()) for a in f(xk, problem.p))
-        if not (np.all(np.isfinite(r)) and np.all(np.isfinite(J))):
-            return None
-        if it == 0 and not np.linalg.cond(J) < EQUILIBRIUM_COND:
-            return None
+        if strict and not (np.all(np.isfinite(r)) and np.all(np.isfinite(J))):
+            return failed
+        if strict and it == 0 and not np.linalg.cond(J) < max_cond:
+            return failed
         try:
-            dx = np.linalg.solve(J, target - r.ravel())
+            dx = np.linalg.solve(J, target - r.ravel()) if strict else \
+                np.linalg.lstsq(J, target - r.ravel(), rcond=None)[0]
         except np.linalg.LinAlgError:
-            return None
+            if strict:
+                return failed
+            break
         xk = xk + dx
-        if not np.all(np.isfinite(xk)):
-            return None
-        if np.max(np.abs(dx)) <= 1e-12 * (1.0 + np.max(np.abs(xk))):
-            J = np.array(f(xk, problem.p)[1].full())
-            if not np.linalg.cond(J) < EQUILIBRIUM_COND:
-                return None
-            return xk[:n], xk[n:]
-    return None
+        if strict and not np.all(np.isfinite(xk)):
+            return failed
+        if np.max(np.abs(dx)) <= tol * (1.0 + np.max(np.abs(xk))):
+            if strict and not np.linalg.cond(np.array(f(xk, problem.p)[1].full())) < max_cond:
+                return failed
+            return xk[:n], xk[n:], True
+    return (failed if strict else (xk[:n], xk[n:], False))
 
 
 _EQUILIBRIUM: dict[int, Any] = {}

@@ -185,15 +185,6 @@ def spin(nodes_or_executor: Any, stop: StopFlag, *,
     return 'signal' if stop.requested else 'shutdown'
 
 
-def spin_for(executor: Any, seconds: float, *, period: float = 0.01) -> None:
-    """Process whatever arrives during ``seconds`` (e.g. to drain queues before closing)."""
-    import time
-    import rclpy
-    end = time.monotonic() + seconds
-    while rclpy.ok(context=executor.context) and time.monotonic() < end:
-        executor.spin_once(timeout_sec=min(period, max(end - time.monotonic(), 0.0)))
-
-
 def node_main(name: str, node_class: Callable[..., Any], table: Sequence[Any],
               argv: Sequence[str] | None, *, description: str,
               extra_usage: Sequence[tuple[str, str]] = (),
