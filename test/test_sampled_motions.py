@@ -264,3 +264,15 @@ def test_positions_only_densely_sampled_from_motion_give_the_inputs_from_the_fir
     err = positions_only(name, spacing)
     assert np.max(err[:10]) <= 3 * measured
     assert np.max(err) <= 3 * measured
+
+
+@pytest.mark.parametrize('name, coarse_step, coarse_samples', [
+    # measured: 1 ms samples at dt = 10 ms; 20 ms samples at dt = 1 ms (interpolation of
+    # positions alone 20 ms apart: their 4th derivative is what limits)
+    ('two_mass_in_motion', 2.4e-6, 7.7e-5), ('elastic_link_stiff_in_motion', 6.3e-7, 2.1e-5),
+    ('overhead_crane_heavy_in_motion', 2.2e-6, 9.5e-5),
+    ('rotary_crane_slewing_in_motion', 9.0e-7, 2.6e-5)])
+def test_positions_only_from_motion_at_steps_coarser_and_finer_than_the_samples(
+        name, coarse_step, coarse_samples):
+    assert np.max(positions_only(name, 1e-3, dt=10e-3)) <= 3 * coarse_step
+    assert np.max(positions_only(name, 20e-3, dt=1e-3)) <= 3 * coarse_samples
