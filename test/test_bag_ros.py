@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import struct
 import subprocess
@@ -166,7 +167,20 @@ def ros_env(name: str) -> dict[str, str]:
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     env.pop('UL_INVERSE_BAGS', None)
     env['PYTHONPATH'] = str(ROOT) + os.pathsep + env.get('PYTHONPATH', '')
+    env['PYTHONFAULTHANDLER'] = '1'     # a hung child killed by SIGABRT prints its stacks
     return env
+
+
+def native_stacks(pid: int) -> str:
+    """The native stacks of ``pid``'s threads (gdb's backtrace, where gdb is installed)."""
+    if shutil.which('gdb') is None:
+        return ''
+    try:
+        out = subprocess.run(['gdb', '-p', str(pid), '-batch', '-ex', 'thread apply all bt 25'],
+                             capture_output=True, text=True, timeout=60).stdout
+    except subprocess.TimeoutExpired:
+        return 'gdb: no backtrace within 60 s'
+    return '\n'.join(line for line in out.splitlines() if line.startswith(('#', 'Thread')))
 
 
 class Proc:
@@ -204,13 +218,27 @@ class Proc:
         try:
             return self.p.wait(timeout)
         except subprocess.TimeoutExpired:
-            self.p.kill()
-            raise
+            native = native_stacks(self.p.pid)
+            self.p.send_signal(signal.SIGABRT)      # its threads' Python stacks, to stderr
+            try:
+                self.p.wait(5.0)
+            except subprocess.TimeoutExpired:
+                self.p.kill()
+            time.sleep(0.2)
+            stderr = '\n'.join(self.err[-80:])
+            raise AssertionError(f'{self.p.args[:3]} did not end within {timeout:g} s; '
+                                 f'stderr:\n{stderr}\n{native}') from None
 
     def kill(self) -> None:
+        """SIGINT, then SIGKILL after 5 s: a participant killed outright can leave Fast DDS's
+        shared-memory ports locked for the processes of the tests after it."""
         if self.p.poll() is None:
-            self.p.kill()
-            self.p.wait()
+            self.p.send_signal(signal.SIGINT)
+            try:
+                self.p.wait(5.0)
+            except subprocess.TimeoutExpired:
+                self.p.kill()
+                self.p.wait()
 
 
 @pytest.fixture
