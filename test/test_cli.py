@@ -93,6 +93,11 @@ BAD_TRAJECTORIES = {
     'times_unsorted': ('t,s\n0,0\n0.6,0.1\n0.5,0.2\n', 'row 4'),
     'nan': ('t,s\n0,0\n0.5,nan\n1,0.3\n', r"row 3, column 's': nan is not a finite number"),
     'inf': ('t,s\n0,0\n0.5,0.1\n1,inf\n', r"row 4, column 's': inf is not a finite number"),
+    # finite, but its derivatives overflow in the fit (was: an internal error of scipy)
+    'huge': ('t,s\n0,0\n1,1e308\n2,-1e308\n3,0\n',
+             r"row 3, column 's': 1e\+308 is beyond \+-1e\+07"),
+    'huge_rate': ('t,s,s_dot\n0,0,0\n1,1,2e7\n2,0,0\n',
+                  r"row 3, column 's_dot': 2e\+07 is beyond \+-1e\+07"),
     'text': ('t,s\n0,0\n0.5,abc\n1,1\n', r"row 3, column 's': not a number: 'abc'"),
     'ragged': ('t,s\n0,0\n0.5\n1,1\n', r'row 3: 1 values for 2 columns'),
     'empty': ('', 'empty file'),

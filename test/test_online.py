@@ -271,7 +271,7 @@ def test_a_window_that_cannot_be_solved_brings_the_plan_to_rest_and_says_why():
 def test_the_plan_never_holds_non_finite_rows():
     p = problem('two_mass')
     pl = Planner(p, PlannerConfig(), t_now=0.0)
-    # refused by the range check (online.MAX_GOAL_VALUE) before the solver's own guard
+    # refused by the range check (core.files.MAX_OUTPUT_VALUE) before the solver's own guard
     with pytest.raises(GoalError, match='non-finite value|far out of any working range'):
         pl.submit(to(p.model, [1e308], 0.5), 0.0)
     pl.replan(1.0)

@@ -17,7 +17,8 @@ from hypothesis import strategies as st
 
 from ul_inverse.core.models import get_model
 from ul_inverse.core.solver import Problem
-from ul_inverse.loop.goals import MAX_GOAL_VALUE, GoalError
+from ul_inverse.core.files import MAX_OUTPUT_VALUE
+from ul_inverse.loop.goals import GoalError
 from ul_inverse.loop.planner import Planner, PlannerConfig
 
 trajectory_msgs = pytest.importorskip('trajectory_msgs.msg')
@@ -129,7 +130,7 @@ def test_non_finite_or_huge_values_are_never_planned(problem, values, times):
     if isinstance(result, GoalError):
         assert_one_line(result)
     else:
-        assert all(math.isfinite(v) and abs(v) <= MAX_GOAL_VALUE for v in values[:n])
+        assert all(math.isfinite(v) and abs(v) <= MAX_OUTPUT_VALUE for v in values[:n])
     assert all_finite(planner)
 
 

@@ -19,6 +19,9 @@ import yaml
 from .sampled import Sampled
 
 MAX_FILE_BYTES = 256 * 1024 * 1024
+# output units (and /s, /s^2): a trajectory value beyond this is refused, in a file as in a
+# goal (far out of any working range; at 1e308 the fit's derivatives overflow)
+MAX_OUTPUT_VALUE = 1e7
 
 
 class InputError(ValueError):
@@ -189,6 +192,13 @@ def _table_to_trajectory(path: str, table: dict[str, list[float]], rows: list[in
             raise InputError(f'{path}: give _ddot for every output, together with _dot '
                              f'(missing {which})')
         ydd = np.column_stack([table[n + '_ddot'] for n in names])
+    for suffix, arr in (('', y), ('_dot', yd), ('_ddot', ydd)):
+        big = np.argwhere(np.abs(arr) > MAX_OUTPUT_VALUE) if arr is not None else ()
+        if len(big):
+            i, j = big[0]
+            raise InputError(f'{path}: row {rows[i]}, column {names[j] + suffix!r}: '
+                             f'{arr[i, j]:g} is beyond +-{MAX_OUTPUT_VALUE:g} (far out of '
+                             'any working range)')
     return TrajectoryData(t=t, y=y, yd=yd, ydd=ydd, names=names)
 
 

@@ -14,10 +14,10 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from ..core.files import MAX_OUTPUT_VALUE
 from ..core.sampled import Sampled
 from ..core.trajectory import Hold
 
-MAX_GOAL_VALUE = 1e7        # output units (and /s, /s^2): beyond this a goal value is refused
 MAX_GOAL_TIME = 1e7         # s (~4 months): a longer time_from_start is refused
 END_REST_TOL = 1e-10        # last rates this small relative to the column's peak: at rest
 
@@ -72,11 +72,11 @@ def check_goal(goal: Goal, output_names: Sequence[str], *, moving_end: bool = Fa
         if bad.size:
             i, j = bad[0]
             raise GoalError(f'point {i}: {what} of {names[j]!r} is {arr[i, j]} (not finite)')
-        big = np.argwhere(np.abs(arr) > MAX_GOAL_VALUE)
+        big = np.argwhere(np.abs(arr) > MAX_OUTPUT_VALUE)
         if big.size:
             i, j = big[0]
             raise GoalError(f'point {i}: {what} of {names[j]!r} is {arr[i, j]:g}, beyond '
-                            f'+-{MAX_GOAL_VALUE:g} (far out of any working range)')
+                            f'+-{MAX_OUTPUT_VALUE:g} (far out of any working range)')
         cols[what] = arr[:, order]
     if cols['positions'] is None:
         raise GoalError('the points have no positions')
