@@ -98,6 +98,9 @@ BAD_TRAJECTORIES = {
              r"row 3, column 's': 1e\+308 is beyond \+-1e\+07"),
     'huge_rate': ('t,s,s_dot\n0,0,0\n1,1,2e7\n2,0,0\n',
                   r"row 3, column 's_dot': 2e\+07 is beyond \+-1e\+07"),
+    'semicolons': ('t;s\n0;0\n1;1\n', r"row 1: the header 't;s' is one column: the "
+                   r"columns are separated by semicolons, not commas"),
+    'tabs': ('t\ts\n0\t0\n1\t1\n', 'separated by tabs, not commas'),
     'text': ('t,s\n0,0\n0.5,abc\n1,1\n', r"row 3, column 's': not a number: 'abc'"),
     'ragged': ('t,s\n0,0\n0.5\n1,1\n', r'row 3: 1 values for 2 columns'),
     'empty': ('', 'empty file'),

@@ -83,6 +83,10 @@ def _csv_table(path: str, text: str) -> tuple[dict[str, list[float]], list[int]]
         raise InputError(f'{path}: empty file (expected a header row starting with t)')
     header_row, header = numbered[0]
     header = [h.strip() for h in header]
+    for sep, what in ((';', 'semicolons'), ('\t', 'tabs'), (' ', 'spaces')):
+        if len(header) == 1 and len(header[0].split(sep)) > 1:
+            raise InputError(f'{path}: row {header_row}: the header {header[0]!r} is one '
+                             f'column: the columns are separated by {what}, not commas')
     if len(set(header)) != len(header):
         dup = next(h for h in header if header.count(h) > 1)
         raise InputError(f'{path}: row {header_row}: column {dup!r} appears twice')
