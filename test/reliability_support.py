@@ -1,7 +1,6 @@
 """Shared by the test_reliability_* files: helper processes and what they measured.
 
-Run as a script inside a loop's domain (``Loop.start`` runs ``python -m ul_inverse.app.cli``,
-so the tests start these with ``subprocess`` and the loop's environment):
+Run as a script inside a loop's domain (``start_helper``, by the loop's own launcher):
 
     python test/reliability_support.py flood SPEC_JSON    goals at a fixed rate
     python test/reliability_support.py probe SPEC_JSON    what one domain's graph shows
@@ -16,7 +15,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -310,35 +308,12 @@ def tracking_error(run: dict[str, Any], problem) -> tuple:
     return recv, np.linalg.norm(Y - Yd, axis=1)
 
 
-def start_helper(kind: str, spec: dict[str, Any], env: dict[str, str], log: Path
-                 ) -> subprocess.Popen:
-    """Start ``reliability_support.py KIND SPEC`` with ``env`` (a loop's), output in log."""
-    env = dict(env, PYTHONPATH=str(ROOT) + os.pathsep + env.get('PYTHONPATH', ''))
-    out = open(log, 'w')
-    proc = subprocess.Popen([sys.executable, str(Path(__file__)), kind, json.dumps(spec)],
-                            stdout=out, stderr=subprocess.STDOUT, env=env,
-                            start_new_session=True)
-    out.close()
-    return proc
-
-
-def start_cli(args: list[str], env: dict[str, str], log: Path) -> subprocess.Popen:
-    """``python -m ul_inverse.app.cli ARGS`` with ``env``, output in ``log``."""
-    env = dict(env, PYTHONPATH=str(ROOT) + os.pathsep + env.get('PYTHONPATH', ''))
-    out = open(log, 'w')
-    proc = subprocess.Popen([sys.executable, '-m', 'ul_inverse.app.cli', *args], stdout=out,
-                            stderr=subprocess.STDOUT, env=env, start_new_session=True)
-    out.close()
-    return proc
-
-
-def wait_for_text(log: Path, text: str, timeout: float) -> bool:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if log.exists() and text in log.read_text(errors='replace'):
-            return True
-        time.sleep(0.05)
-    return False
+def start_helper(loop, name: str, kind: str, spec: dict[str, Any]):
+    """``reliability_support.py KIND SPEC`` as ``name`` in ``loop`` (its domain, its log:
+    :meth:`ul_inverse.loop.processes.Loop.start_command`); the process."""
+    path = str(ROOT) + os.pathsep + loop.env.get('PYTHONPATH', '')
+    return loop.start_command(name, [sys.executable, Path(__file__), kind, json.dumps(spec)],
+                              env={'PYTHONPATH': path})
 
 
 if __name__ == '__main__':

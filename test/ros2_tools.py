@@ -9,7 +9,6 @@ there yet, and skips the test with the reason when neither is available.
 from __future__ import annotations
 
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -67,27 +66,6 @@ def ros2(loop, *args: str, timeout: float = 60.0, check: bool = False
                           timeout=timeout)
     if check:
         assert proc.returncode == 0, f'ros2 {" ".join(args)}: {proc.stdout}\n{proc.stderr}'
-    return proc
-
-
-def _sigint_default() -> None:
-    # a process started in the background of a non-interactive shell ignores SIGINT
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-
-
-def start(loop, name: str, cmd: list[str], env: dict | None = None):
-    """Start any command as ``name`` in ``loop`` (its log in the loop's folder, stopped
-    with the loop: SIGINT first)."""
-    from ul_inverse.loop.processes import Proc
-    log = loop.log_dir / f'{name}.log'
-    with open(log, 'w') as out:
-        out.write('$ ' + ' '.join(map(str, cmd)) + '\n')
-        out.flush()
-        popen = subprocess.Popen([str(c) for c in cmd], stdout=out, stderr=subprocess.STDOUT,
-                                 env={**loop.env, **(env or {})}, start_new_session=True,
-                                 preexec_fn=_sigint_default)
-    proc = Proc(name, popen, log, time.monotonic())
-    loop.procs[name] = proc
     return proc
 
 

@@ -12,7 +12,6 @@ import signal
 import struct
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -25,11 +24,11 @@ from ul_inverse.bag import BagReader, BagWriter, QosProfile, Topic
 from ul_inverse.bag.cdr import encode_joint_state
 from ul_inverse.bag.qos import parse_profiles
 from ul_inverse.bag.schemas import message_definition
+from ul_inverse.loop.processes import Loop, LoopError, Proc
 
 pytestmark = pytest.mark.ros
 
 UL = str(Path(sys.executable).with_name('ul-inverse'))
-ROOT = Path(__file__).resolve().parents[1]
 START_TIMEOUT = 20.0
 HANG_GUARD = 120.0      # s: only against a hang (a replay ends by itself within ~25 s)
 
@@ -139,36 +138,46 @@ rclpy.shutdown()
 
 # --- helpers ---------------------------------------------------------------------------
 
-_DOMAINS: dict[str, tuple[int, object]] = {}
+@pytest.fixture
+def procs(tmp_path):
+    """The processes of one test: a :class:`Loop` (a ROS domain of its own, reserved on
+    this machine; each process logs to tmp_path/logs; all stopped at the end, SIGINT
+    first: a participant killed outright can leave Fast DDS's shared-memory ports locked
+    for the processes of the tests after it)."""
+    with bag_loop(tmp_path) as loop:
+        yield loop
 
 
-def domain_id(name: str) -> int:
-    """A ROS_DOMAIN_ID of this module's own for ``name``: reserved on this machine
-    (``reserve_domain_id``, the lock the loop's runs take too) and held until the module
-    ends, so that no other run (another copy of the suite) shares it; a hash of the pid
-    did collide with the domains of other runs."""
-    if name not in _DOMAINS:
-        from ul_inverse.loop.processes import reserve_domain_id
-        _DOMAINS[name] = reserve_domain_id()
-    return _DOMAINS[name][0]
+def bag_loop(folder: Path) -> Loop:
+    loop = Loop(folder / 'logs')
+    loop.env.pop('UL_INVERSE_BAGS', None)
+    loop.env['PYTHONFAULTHANDLER'] = '1'    # a hung child killed by SIGABRT prints its stacks
+    return loop
 
 
-@pytest.fixture(scope='module', autouse=True)
-def _release_domains():
-    yield
-    for _, lock in _DOMAINS.values():
-        lock.close()
-    _DOMAINS.clear()
+def start(loop: Loop, base: str, cmd: list, cwd: Path) -> Proc:
+    """``cmd`` as ``base`` (or base2, base3, .. if taken) in ``loop``, run in ``cwd``."""
+    name = next(f'{base}{i or ""}' for i in range(len(loop.procs) + 1)
+                if f'{base}{i or ""}' not in loop.procs)
+    return loop.start_command(name, cmd, cwd=cwd)
 
 
-def ros_env(name: str) -> dict[str, str]:
-    env = dict(os.environ)
-    env['ROS_DOMAIN_ID'] = str(domain_id(name))
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    env.pop('UL_INVERSE_BAGS', None)
-    env['PYTHONPATH'] = str(ROOT) + os.pathsep + env.get('PYTHONPATH', '')
-    env['PYTHONFAULTHANDLER'] = '1'     # a hung child killed by SIGABRT prints its stacks
-    return env
+def ended(proc: Proc, timeout: float = 15.0) -> int:
+    """``proc``'s exit code once it ended by itself; if it does not within ``timeout``,
+    the test fails with its output and its threads' stacks (native by gdb where installed,
+    then Python's: SIGABRT with faulthandler on)."""
+    try:
+        return proc.wait(timeout)
+    except LoopError:
+        native = native_stacks(proc.pid)
+        proc.popen.send_signal(signal.SIGABRT)
+        try:
+            proc.popen.wait(5.0)
+        except subprocess.TimeoutExpired:
+            proc.popen.kill()
+        output = '\n'.join(proc.lines()[-80:])
+        raise AssertionError(f'{proc.name} did not end within {timeout:g} s; output:\n'
+                             f'{output}\n{native}') from None
 
 
 def native_stacks(pid: int) -> str:
@@ -183,110 +192,46 @@ def native_stacks(pid: int) -> str:
     return '\n'.join(line for line in out.splitlines() if line.startswith(('#', 'Thread')))
 
 
-class Proc:
-    """A child process whose output lines are collected by threads."""
-
-    def __init__(self, cmd: list[str], env: dict[str, str], cwd: Path) -> None:
-        self.p = subprocess.Popen(cmd, env=env, cwd=cwd, stdout=subprocess.PIPE,
-                                  stderr=subprocess.PIPE, text=True)
-        self.out: list[str] = []
-        self.err: list[str] = []
-        for stream, sink in ((self.p.stdout, self.out), (self.p.stderr, self.err)):
-            threading.Thread(target=self._follow, args=(stream, sink), daemon=True).start()
-
-    @staticmethod
-    def _follow(stream, sink) -> None:
-        for line in stream:
-            sink.append(line.rstrip('\n'))
-
-    def wait_line(self, pred, timeout: float = START_TIMEOUT, stream: str = 'out') -> str:
-        sink = self.out if stream == 'out' else self.err
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            for line in list(sink):
-                if pred(line):
-                    return line
-            if self.p.poll() is not None and not any(pred(x) for x in sink):
-                time.sleep(0.1)
-                if not any(pred(x) for x in sink):
-                    break
-            time.sleep(0.02)
-        raise AssertionError(f'{self.p.args[:3]}: no such line; stdout={self.out} '
-                             f'stderr={self.err[-5:]}')
-
-    def wait(self, timeout: float = 15.0) -> int:
-        try:
-            return self.p.wait(timeout)
-        except subprocess.TimeoutExpired:
-            native = native_stacks(self.p.pid)
-            self.p.send_signal(signal.SIGABRT)      # its threads' Python stacks, to stderr
-            try:
-                self.p.wait(5.0)
-            except subprocess.TimeoutExpired:
-                self.p.kill()
-            time.sleep(0.2)
-            stderr = '\n'.join(self.err[-80:])
-            raise AssertionError(f'{self.p.args[:3]} did not end within {timeout:g} s; '
-                                 f'stderr:\n{stderr}\n{native}') from None
-
-    def kill(self) -> None:
-        """SIGINT, then SIGKILL after 5 s: a participant killed outright can leave Fast DDS's
-        shared-memory ports locked for the processes of the tests after it."""
-        if self.p.poll() is None:
-            self.p.send_signal(signal.SIGINT)
-            try:
-                self.p.wait(5.0)
-            except subprocess.TimeoutExpired:
-                self.p.kill()
-                self.p.wait()
+def line_of(proc: Proc, pred, timeout: float = START_TIMEOUT) -> str:
+    line = proc.wait_for_line(pred, timeout)
+    assert line is not None, f'{proc.name}: no such line in {proc.lines()[-10:]}'
+    return line
 
 
-@pytest.fixture
-def procs():
-    started: list[Proc] = []
-    yield started
-    for proc in started:
-        proc.kill()
-
-
-def start_recorder(procs, tmp_path: Path, env, *args: str) -> tuple[Proc, Path]:
-    rec = Proc([UL, 'record', *args], env, tmp_path)
-    procs.append(rec)
-    line = rec.wait_line(lambda s: s.endswith('.mcap'))
+def start_recorder(loop: Loop, tmp_path: Path, *args: str) -> tuple[Proc, Path]:
+    """``ul-inverse record ARGS`` in tmp_path; (it, the bag it prints on stdout)."""
+    rec = start(loop, 'record', [UL, 'record', *args], tmp_path)
+    line = line_of(rec, lambda s: s.endswith('.mcap') and ' ' not in s)
     return rec, (tmp_path / line) if not os.path.isabs(line) else Path(line)
 
 
-def start_publisher(procs, tmp_path: Path, env, **spec) -> Proc:
+def start_publisher(loop: Loop, tmp_path: Path, **spec) -> Proc:
     script = tmp_path / 'publisher.py'
     script.write_text(PUBLISHER)
     spec.setdefault('log', str(tmp_path / 'published.log'))
-    pub = Proc([sys.executable, str(script), json.dumps(spec)], env, tmp_path)
-    procs.append(pub)
-    return pub
+    return start(loop, 'publisher', [sys.executable, script, json.dumps(spec)], tmp_path)
 
 
-def start_subscriber(procs, tmp_path: Path, env, **spec) -> Proc:
+def start_subscriber(loop: Loop, tmp_path: Path, **spec) -> Proc:
     script = tmp_path / 'subscriber.py'
     script.write_text(SUBSCRIBER)
     spec.setdefault('out', str(tmp_path / 'received.json'))
     spec.setdefault('stop_file', spec['out'] + '.sender-done')
-    sub = Proc([sys.executable, str(script), json.dumps(spec)], env, tmp_path)
-    procs.append(sub)
-    sub.wait_line(lambda s: s == 'ready')
+    sub = start(loop, 'subscriber', [sys.executable, script, json.dumps(spec)], tmp_path)
+    line_of(sub, lambda s: s == 'ready')
     sub.stop_file = Path(spec['stop_file'])
     return sub
 
 
-def replay_into(procs, tmp_path: Path, env, sub: Proc, *args: str) -> Proc:
+def replay_into(loop: Loop, tmp_path: Path, sub: Proc, *args: str) -> Proc:
     """``ul-inverse replay ARGS`` to its end, then the subscriber ``sub`` to its end (told
     that the replay is done, so it does not wait on a clock of its own for what did not
     come). The timeouts only guard against a hang: on a busy machine the start of a
     process alone took seconds."""
-    play = Proc([UL, 'replay', *args], env, tmp_path)
-    procs.append(play)
-    assert play.wait(HANG_GUARD) == 0, play.err
+    play = start(loop, 'replay', [UL, 'replay', *args], tmp_path)
+    assert ended(play, HANG_GUARD) == 0, play.lines()
     sub.stop_file.touch()
-    assert sub.wait(HANG_GUARD) == 0, sub.err
+    assert ended(sub, HANG_GUARD) == 0, sub.lines()
     return play
 
 
@@ -335,20 +280,14 @@ N = 300
 def recorded(tmp_path_factory):
     """A recording of the default topics, stopped with SIGINT after N messages each."""
     tmp_path = tmp_path_factory.mktemp('recorded')
-    env = ros_env('recorded')
-    started: list[Proc] = []
-    try:
-        rec, bag = start_recorder(started, tmp_path, env)
-        pub = start_publisher(started, tmp_path, env, topics=LOOP_SAMPLE, count=N,
-                              period=0.001)
-        assert pub.wait(40) == 0, pub.out + pub.err
-        rec.p.send_signal(signal.SIGINT)
-        rc = rec.wait(15)
+    with bag_loop(tmp_path) as loop:
+        rec, bag = start_recorder(loop, tmp_path)
+        pub = start_publisher(loop, tmp_path, topics=LOOP_SAMPLE, count=N, period=0.001)
+        assert ended(pub, 40) == 0, pub.lines()
+        rec.popen.send_signal(signal.SIGINT)
+        rc = ended(rec)
         yield {'bag': bag, 'rc': rc, 'rec': rec, 'tmp': tmp_path,
                'published': published(tmp_path)}
-    finally:
-        for proc in started:
-            proc.kill()
 
 
 # --- record ------------------------------------------------------------------------------
@@ -360,7 +299,7 @@ def test_the_recorder_prints_a_new_bag_under_bags(recorded):
 
 def test_sigint_ends_the_recording_cleanly(recorded):
     assert recorded['rc'] == 0
-    assert any('messages on 5 topics' in line for line in recorded['rec'].err)
+    assert any('messages on 5 topics' in line for line in recorded['rec'].lines())
 
 
 def test_every_published_message_is_in_the_bag(recorded):
@@ -416,38 +355,34 @@ def test_log_times_are_receive_times_after_publication(recorded):
 
 
 def test_sigterm_also_finishes_the_bag(tmp_path, procs):
-    env = ros_env('sigterm')
-    rec, bag = start_recorder(procs, tmp_path, env, 'control', '-o', 'term.mcap')
-    pub = start_publisher(procs, tmp_path, env, topics=[['control', 'joint_state']], count=50)
-    assert pub.wait(30) == 0
-    rec.p.send_signal(signal.SIGTERM)
-    assert rec.wait(15) == 0
+    rec, bag = start_recorder(procs, tmp_path, 'control', '-o', 'term.mcap')
+    pub = start_publisher(procs, tmp_path, topics=[['control', 'joint_state']], count=50)
+    assert ended(pub, 30) == 0
+    rec.popen.send_signal(signal.SIGTERM)
+    assert ended(rec) == 0
     with BagReader(bag) as reader:
         assert reader.message_count == 50
 
 
 def test_a_second_recording_never_overwrites_the_first(tmp_path, procs):
-    env = ros_env('second')
-    first, path1 = start_recorder(procs, tmp_path, env, '--duration', '0.5')
-    second, path2 = start_recorder(procs, tmp_path, env, '--duration', '0.5')
-    assert first.wait(15) == 0 and second.wait(15) == 0
+    first, path1 = start_recorder(procs, tmp_path, '--duration', '0.5')
+    second, path2 = start_recorder(procs, tmp_path, '--duration', '0.5')
+    assert ended(first) == 0 and ended(second) == 0
     assert path1 != path2 and path1.parent == path2.parent == tmp_path / 'bags'
     before = path1.read_bytes()
-    again = Proc([UL, 'record', '-o', str(path1)], env, tmp_path)
-    procs.append(again)
-    assert again.wait(15) == 1
-    assert any('already exists' in line for line in again.err)
+    again = start(procs, 'record', [UL, 'record', '-o', str(path1)], tmp_path)
+    assert ended(again) == 1
+    assert any('already exists' in line for line in again.lines())
     assert path1.read_bytes() == before
     for path in (path1, path2):
         BagReader(path).close()
 
 
 def test_max_messages_stops_the_recorder_by_itself(tmp_path, procs):
-    env = ros_env('max')
-    rec, bag = start_recorder(procs, tmp_path, env, 'control', '--max-messages', '20')
-    start_publisher(procs, tmp_path, env, topics=[['control', 'joint_state']], count=200,
+    rec, bag = start_recorder(procs, tmp_path, 'control', '--max-messages', '20')
+    start_publisher(procs, tmp_path, topics=[['control', 'joint_state']], count=200,
                     period=0.005, ack=1.0)
-    assert rec.wait(30) == 0
+    assert ended(rec, 30) == 0
     assert mcap_counts(bag) == {'/control': 20}
     assert numbers_by_topic(bag)['/control'] == list(range(20))
 
@@ -468,18 +403,17 @@ def messages_before_the_break(path: Path) -> int:
 
 
 def test_after_sigkill_recover_gets_back_all_but_at_most_the_last_second(tmp_path, procs):
-    env = ros_env('sigkill')
-    rec, bag = start_recorder(procs, tmp_path, env, 'control', '-o', 'killed.mcap')
-    pub = start_publisher(procs, tmp_path, env, topics=[['control', 'joint_state']],
+    rec, bag = start_recorder(procs, tmp_path, 'control', '-o', 'killed.mcap')
+    pub = start_publisher(procs, tmp_path, topics=[['control', 'joint_state']],
                           duration=4.0, period=0.004, ack=1.0)
-    pub.wait_line(lambda s: s == 'matched')
+    line_of(pub, lambda s: s == 'matched')
     time.sleep(2.5)
-    rec.p.send_signal(signal.SIGKILL)
+    rec.popen.send_signal(signal.SIGKILL)
     killed_at = time.time_ns()
-    rec.wait(5)
-    assert pub.wait(30) == 0
+    ended(rec, 5)
+    assert ended(pub, 30) == 0
     done = subprocess.run([UL, 'recover', str(bag), '-o', str(tmp_path / 'fixed.mcap')],
-                          env=env, capture_output=True, text=True, timeout=30)
+                          env=procs.env, capture_output=True, text=True, timeout=30)
     assert done.returncode == 0, done.stderr
     fixed = Path(done.stdout.strip())
     numbers = numbers_by_topic(fixed)['/control']
@@ -514,43 +448,41 @@ def made_bag(path: Path, topics=('/control', '/joint_states'), n: int = 40,
 
 
 def test_replay_reproduces_the_recorded_stream_byte_for_byte(recorded, tmp_path, procs):
-    env = ros_env('replay')
     with BagReader(recorded['bag']) as reader:
         expected: dict[str, list[str]] = {}
         for m in reader.messages():
             expected.setdefault(m.topic, []).append(m.data.hex())
         topics = [[name, t.type] for name, t in reader.topics.items()]
-    sub = start_subscriber(procs, tmp_path, env, topics=topics,
+    sub = start_subscriber(procs, tmp_path, topics=topics,
                            expect={k: len(v) for k, v in expected.items()})
-    replay_into(procs, tmp_path, env, sub, str(recorded['bag']), '--wait-for-subscribers', '15')
+    replay_into(procs, tmp_path, sub, str(recorded['bag']), '--wait-for-subscribers', '15')
     got = json.loads((tmp_path / 'received.json').read_text())['got']
     assert {k: len(v) for k, v in got.items()} == {k: len(v) for k, v in expected.items()}
     assert got == expected
 
 
 def test_replay_topics_plays_only_those(tmp_path, procs):
-    env = ros_env('select')
     data = made_bag(tmp_path / 'two.mcap', n=20, spacing_ns=5_000_000)
-    sub = start_subscriber(procs, tmp_path, env,
+    sub = start_subscriber(procs, tmp_path,
                            topics=[['/control', 'sensor_msgs/msg/JointState'],
                                    ['/joint_states', 'sensor_msgs/msg/JointState']],
                            linger=0.5)
     # no count to stop at: the subscriber ends once the replay has ended, which it does
     # after every subscriber acknowledged what it sent (a /joint_states sent would be in)
-    replay_into(procs, tmp_path, env, sub, str(tmp_path / 'two.mcap'), '--topics', 'control',
+    replay_into(procs, tmp_path, sub, str(tmp_path / 'two.mcap'), '--topics', 'control',
                 '--wait-for-subscribers', '15')
     got = json.loads((tmp_path / 'received.json').read_text())['got']
     assert got['/control'] == [d.hex() for d in data['/control']]
     assert got['/joint_states'] == []
 
 
-def replay_span(procs, tmp_path, env, bag, rate) -> float:
+def replay_span(procs, tmp_path, bag, rate) -> float:
     """Seconds between the first and the last of the bag's 41 messages as received."""
     out = tmp_path / f'received-{rate}.json'
-    sub = start_subscriber(procs, tmp_path, env, out=str(out),
+    sub = start_subscriber(procs, tmp_path, out=str(out),
                            topics=[['/control', 'sensor_msgs/msg/JointState']],
                            expect={'/control': 41})
-    replay_into(procs, tmp_path, env, sub, str(bag), '--rate', str(rate),
+    replay_into(procs, tmp_path, sub, str(bag), '--rate', str(rate),
                 '--wait-for-subscribers', '15')
     times = json.loads(out.read_text())['times']['/control']
     assert len(times) == 41
@@ -560,10 +492,9 @@ def replay_span(procs, tmp_path, env, bag, rate) -> float:
 def test_replay_rate_scales_the_timing(tmp_path, procs):
     """1 s of bag at rate 4 against the same bag at rate 1 in the same run (not against
     the clock alone): the span scales by 1/4."""
-    env = ros_env('rate')
     made_bag(tmp_path / 'one.mcap', topics=('/control',), n=41, spacing_ns=25_000_000)
-    at_1 = replay_span(procs, tmp_path, env, tmp_path / 'one.mcap', 1)
-    at_4 = replay_span(procs, tmp_path, env, tmp_path / 'one.mcap', 4)
+    at_1 = replay_span(procs, tmp_path, tmp_path / 'one.mcap', 1)
+    at_4 = replay_span(procs, tmp_path, tmp_path / 'one.mcap', 4)
     print(f'replay of 1 s of bag: {at_1:.3f} s at rate 1, {at_4:.3f} s at rate 4')
     assert at_1 >= 0.95                              # the bag's own timing is kept
     assert 0.15 <= at_4 / at_1 <= 0.45, (at_1, at_4)
@@ -572,15 +503,14 @@ def test_replay_rate_scales_the_timing(tmp_path, procs):
 def test_replay_clock_publishes_the_bag_time(tmp_path, procs):
     from rclpy.serialization import deserialize_message
     from rosgraph_msgs.msg import Clock
-    env = ros_env('clock')
     made_bag(tmp_path / 'one.mcap', topics=('/control',), n=41, spacing_ns=25_000_000)
     with BagReader(tmp_path / 'one.mcap') as reader:
         start, end = reader.start_time, reader.end_time
-    sub = start_subscriber(procs, tmp_path, env,
+    sub = start_subscriber(procs, tmp_path,
                            topics=[['/control', 'sensor_msgs/msg/JointState'],
                                    ['/clock', 'rosgraph_msgs/msg/Clock']],
                            expect={'/control': 41})
-    replay_into(procs, tmp_path, env, sub, str(tmp_path / 'one.mcap'), '--clock', '50',
+    replay_into(procs, tmp_path, sub, str(tmp_path / 'one.mcap'), '--clock', '50',
                 '--wait-for-subscribers', '15')
     raw = json.loads((tmp_path / 'received.json').read_text())['got']['/clock']
     clocks = [deserialize_message(bytes.fromhex(h), Clock).clock for h in raw]
@@ -605,13 +535,12 @@ def small_disk(tmp_path):
 
 def test_a_full_disk_ends_the_recording_with_one_line_and_keeps_the_bag(tmp_path, procs,
                                                                        small_disk):
-    env = ros_env('full')
-    rec, bag = start_recorder(procs, tmp_path, env, 'control', '-o', str(small_disk / 'f.mcap'),
+    rec, bag = start_recorder(procs, tmp_path, 'control', '-o', str(small_disk / 'f.mcap'),
                               '--flush-period', '0.05')
-    start_publisher(procs, tmp_path, env, topics=[['control', 'joint_state']], count=200,
+    start_publisher(procs, tmp_path, topics=[['control', 'joint_state']], count=200,
                     period=0.005, extra=1000, ack=1.0)
-    assert rec.wait(30) == 1
-    errors = [line for line in rec.err if 'disk full' in line]
+    assert ended(rec, 30) == 1
+    errors = [line for line in rec.lines() if 'disk full' in line]
     assert len(errors) == 1 and errors[0].startswith('ul-inverse record: ')
     with BagReader(bag) as reader:
         assert reader.message_count > 0
@@ -621,14 +550,13 @@ def test_a_full_disk_ends_the_recording_with_one_line_and_keeps_the_bag(tmp_path
 
 def test_start_recording_from_python_waits_for_topics_and_stops_cleanly(tmp_path, procs):
     from ul_inverse.ros.recorder import start_recording
-    env = ros_env('python-api')
-    rec = start_recording(tmp_path / 'api.mcap', ['control'], env=env)
+    rec = start_recording(tmp_path / 'api.mcap', ['control'], env=procs.env)
     try:
-        pub = start_publisher(procs, tmp_path, env, topics=[['control', 'joint_state']],
+        pub = start_publisher(procs, tmp_path, topics=[['control', 'joint_state']],
                               count=30)
         assert rec.wait_for_topics(['/control'], timeout=15)
         assert rec.topics['/control'] == 'sensor_msgs/msg/JointState'
-        assert pub.wait(30) == 0
+        assert ended(pub, 30) == 0
         assert rec.stop() == 0
     finally:
         if rec.process.poll() is None:

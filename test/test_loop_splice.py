@@ -1,6 +1,5 @@
 """A goal replaced mid-motion, over DDS: the crane is moving to one target when a second
 goal ("start now") arrives; the plan is spliced where it is."""
-import os
 import re
 
 import numpy as np
@@ -8,9 +7,9 @@ import pytest
 
 from ul_inverse.app.loop_bag import tracking
 from ul_inverse.app.scenarios import scenario
-from ul_inverse.loop.processes import discovery_profile, reserve_domain_id
+from ul_inverse.loop.processes import Loop
 from loop_support import all_finite, loop_run
-from reliability_support import start_helper, wait_for_text
+from reliability_support import start_helper
 
 pytestmark = pytest.mark.ros
 
@@ -25,28 +24,17 @@ def test_a_goal_replaced_mid_motion_keeps_u_smooth_and_the_plant_on_track(tmp_pa
     # plant paced at real time, so that the clock does not run away while it travels)
     # about the splice, not the limits: the second goal needs 460 N of F1 (measured), beyond
     # config/limits/overhead_crane.yaml, so neither node applies limits here
-    domain, lock = reserve_domain_id()
-    env = {'ROS_DOMAIN_ID': str(domain)}
-    helper_env = dict(os.environ, **env, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-                      PYTHONUNBUFFERED='1')
-    if discovery_profile() is not None:
-        helper_env.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', str(discovery_profile()))
-    log = tmp_path / 'second.log'
-    second = start_helper('goal_at_clock', {'names': ['x', 'y', 'z'], 'to': [-1.0, 0.5, -2.0],
-                                            'duration': 4.0, 'at': SECOND_AT,
-                                            'timeout': 180.0}, helper_env, log)
-    try:
-        res, run, model, problem = loop_run(sc, tmp_path, sim_duration=9.0, env=env,
+    with Loop(tmp_path / 'helper') as helper:       # (the loop's run joins its domain)
+        second = start_helper(helper, 'second', 'goal_at_clock',
+                              {'names': ['x', 'y', 'z'], 'to': [-1.0, 0.5, -2.0],
+                               'duration': 4.0, 'at': SECOND_AT, 'timeout': 180.0})
+        res, run, model, problem = loop_run(sc, tmp_path, sim_duration=9.0,
+                                            env={'ROS_DOMAIN_ID': str(helper.domain_id)},
                                             ff_params={'limits_file': 'none'},
                                             plant_params={'real_time_factor': 1.0,
                                                           'limits_file': 'none'})
-        assert wait_for_text(log, 'acked', 30.0), log.read_text()
-    finally:
-        if second.poll() is None:
-            second.kill()
-        second.wait()
-        lock.close()
-    t_sent = float(re.search(r'sent at clock (\S+)', log.read_text()).group(1))
+        assert helper.wait_for_log('second', 'acked', 30.0), second.tail()
+    t_sent = float(re.search(r'sent at clock (\S+)', second.log.read_text()).group(1))
     status = run['status'][-1]
     assert status['goals_accepted'] == '2', status
     t_s = float(status['goal_t_splice'])

@@ -13,7 +13,7 @@ import time
 import numpy as np
 import pytest
 
-from reliability_support import start_helper, wait_for_text
+from reliability_support import start_helper
 from ul_inverse.loop.processes import Loop, ros_args
 
 pytestmark = pytest.mark.ros
@@ -45,9 +45,9 @@ def domains(tmp_path_factory):
             spec = {'marker': f'/marker_{key}', 'duration': 4 * START,
                     'stop_file': str(tmp / 'plants_done'),
                     'out': str(tmp / f'probe_{key}.json')}
-            probes[key] = start_helper('probe', spec, loop.env, tmp / f'probe_{key}.log')
+            probes[key] = start_helper(loop, 'probe', 'probe', spec)
         for key, loop in loops.items():
-            assert wait_for_text(tmp / f'probe_{key}.log', 'ready', START)
+            assert loop.wait_for_log('probe', 'ready', START), loop.tail('probe')
             loop.start('goal', ['goal', 'two_mass', '--to', repr(TARGETS[key]),
                                 '--duration', '2', '--at', '0.5', '--wait', '--linger', '0'])
         for key, loop in loops.items():
@@ -55,7 +55,7 @@ def domains(tmp_path_factory):
             assert loop.wait('plant', START) == 0, loop.tail('plant')
         (tmp / 'plants_done').touch()
         for key, probe in probes.items():
-            assert probe.wait(30) == 0, (tmp / f'probe_{key}.log').read_text()
+            assert probe.wait(30) == 0, probe.tail()
             out[key] = json.loads((tmp / f'probe_{key}.json').read_text())
             out[key]['domain_id'] = loops[key].domain_id
     return out

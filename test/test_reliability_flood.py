@@ -19,8 +19,7 @@ import time
 import numpy as np
 import pytest
 
-from reliability_support import (MALFORMED, read_loop_bag, start_helper, tracking_error,
-                                 wait_for_text)
+from reliability_support import MALFORMED, read_loop_bag, start_helper, tracking_error
 from ul_inverse.core.models import get_model
 from ul_inverse.core.solver import Problem
 from ul_inverse.loop.processes import Loop, ros_args
@@ -63,9 +62,9 @@ def run(tmp_path_factory):
         spec = {'rate': RATE, 'duration': FLOOD_S, 'names': ['x', 'y', 'z'],
                 'target': list(FIRST), 'goal_duration': 3.0, 'kinds': KINDS,
                 'out': str(tmp / 'flood.json')}
-        flood = start_helper('flood', spec, loop.env, tmp / 'flood.log')
+        flood = start_helper(loop, 'flood', 'flood', spec)
         try:
-            assert wait_for_text(tmp / 'flood.log', 'matched', START)
+            assert loop.wait_for_log('flood', 'matched', START), flood.tail()
             t['flood'] = time.time()
             time.sleep(2.0)
             os.kill(loop.procs['plant'].pid, signal.SIGKILL)
@@ -75,10 +74,9 @@ def run(tmp_path_factory):
                                                       'limits_file': 'none',
                                                       'start_outputs': list(FIRST)})])
             t['restart'] = time.time()
-            assert flood.wait(FLOOD_S + 30) == 0, (tmp / 'flood.log').read_text()
+            assert flood.wait(FLOOD_S + 30) == 0, flood.tail()
         finally:
-            if flood.poll() is None:
-                flood.kill()
+            loop.stop('flood')
         t['flood_end'] = json.loads((tmp / 'flood.json').read_text())['wall'][1]
         assert loop.wait_for_log('plant2', 'start at outputs', START), loop.tail('plant2')
         time.sleep(max(0.0, t['flood_end'] + 2.5 - time.time()))   # (statuses to look at)

@@ -16,8 +16,8 @@ from pathlib import Path
 
 import pytest
 
-from reliability_support import recorded, sent, start_cli, start_helper, wait_for_text
-from ul_inverse.loop.processes import reserve_domain_id
+from reliability_support import recorded, sent, start_helper
+from ul_inverse.loop.processes import Loop
 
 pytestmark = pytest.mark.ros
 
@@ -26,37 +26,28 @@ START = 30.0        # s: generous, for process start-up on a loaded machine
 
 @pytest.fixture
 def domain(tmp_path):
-    """(env of a private domain, the processes started: stopped at the end by pid)."""
-    domain_id, lock = reserve_domain_id()
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), PYTHONUNBUFFERED='1')
-    for key in ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE',
-                'ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_LOCALHOST_ONLY'):
-        env.pop(key, None)          # the nodes' own defaults (nodes/common.py) apply
-    started: list = []
-    yield env, started
-    for proc in started:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    lock.close()
+    """A :class:`Loop` (a private domain; its processes stopped at the end) without the
+    discovery settings of the loop's runs: the nodes' own defaults (ros/common.py) apply."""
+    with Loop(tmp_path / 'logs') as loop:
+        for key in ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE',
+                    'ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_LOCALHOST_ONLY'):
+            loop.env.pop(key, None)
+        yield loop
 
 
-def record(domain, tmp_path: Path, *args: str) -> tuple:
-    env, started = domain
-    bag, log = tmp_path / 'run.mcap', tmp_path / 'recorder.log'
-    proc = start_cli(['record', '-o', str(bag), *args], env, log)
-    started.append(proc)
-    assert wait_for_text(log, str(bag), START), log.read_text()
-    return proc, bag, log
+def record(loop: Loop, tmp_path: Path, *args: str) -> tuple:
+    """``ul-inverse record -o run.mcap ARGS``; (the process, the bag, its log)."""
+    bag = tmp_path / 'run.mcap'
+    proc = loop.start('recorder', ['record', '-o', str(bag), *args])
+    assert loop.wait_for_log('recorder', str(bag), START), proc.tail()
+    return proc, bag, proc.log
 
 
-def publisher(domain, tmp_path: Path, tag: str, **spec):
-    env, started = domain
+def publisher(loop: Loop, tmp_path: Path, tag: str, **spec):
+    """The ``publish`` helper as ``tag``; (the process, the log of what it sent)."""
     spec = {'topic': 'control', 'tag': tag, 'durability': 'volatile', 'period': 0.001,
             'log': str(tmp_path / f'{tag}.sent'), **spec}
-    proc = start_helper('publish', spec, env, tmp_path / f'{tag}.log')
-    started.append(proc)
-    return proc, Path(spec['log'])
+    return start_helper(loop, tag, 'publish', spec), Path(spec['log'])
 
 
 def wait_for_lines(path: Path, n: int, timeout: float = START) -> None:
@@ -89,7 +80,7 @@ def test_under_sim_time_topics_are_found_while_the_clock_stands_still(domain, tm
     rec, bag, log = record(domain, tmp_path, 'control', '--ros-args', '-p',
                            'use_sim_time:=true')
     pub, sent_log = publisher(domain, tmp_path, 'a', count=300, period=0.002, wait=START)
-    assert pub.wait(START + 10) == 0, (tmp_path / 'a.log').read_text()
+    assert pub.wait(START + 10) == 0, pub.tail()
     os.kill(rec.pid, signal.SIGINT)
     assert rec.wait(20) == 0, log.read_text()
     assert recorded(bag, '/control')['a'] == list(range(300))
@@ -100,10 +91,10 @@ def test_a_volatile_sender_after_a_latched_one_is_recorded_and_nothing_twice(dom
     rec, bag, log = record(domain, tmp_path, 'desired_outputs', 'control')
     latched, _ = publisher(domain, tmp_path, 'latched', durability='transient_local',
                            count=3, period=0.01, wait=START, hold=60.0)
-    assert wait_for_text(tmp_path / 'latched.log', 'published', START)
+    assert domain.wait_for_log('latched', 'published', START), latched.tail()
     volatile, _ = publisher(domain, tmp_path, 'volatile', count=500, period=0.002,
                             wait=START)
-    assert volatile.wait(START + 10) == 0, (tmp_path / 'volatile.log').read_text()
+    assert volatile.wait(START + 10) == 0, volatile.tail()
     os.kill(rec.pid, signal.SIGINT)
     assert rec.wait(20) == 0, log.read_text()
     got = recorded(bag, '/control')
@@ -121,17 +112,17 @@ def test_a_sender_joining_a_recorded_topic_is_recorded_within_seconds(domain, tm
     import re
     rec, bag, log = record(domain, tmp_path, 'control')
     first, _ = publisher(domain, tmp_path, 'first', count=800, period=0.01, wait=START)
-    assert wait_for_text(log, 'recording /control', START), log.read_text()
+    assert domain.wait_for_log('recorder', 'recording /control', START), rec.tail()
     time.sleep(1.0)
     joining, sent_log = publisher(domain, tmp_path, 'joining', count=3000, period=0.001)
-    assert joining.wait(START + 10) == 0, (tmp_path / 'joining.log').read_text()
+    assert joining.wait(START + 10) == 0, joining.log.read_text()
     os.kill(rec.pid, signal.SIGINT)
     assert rec.wait(20) == 0, log.read_text()
     numbers = recorded(bag, '/control')['joining']
     times = dict(sent(sent_log))
     lost_s = (times[numbers[0]] - times[0]) / 1e9
-    m = re.search(r'subscriber seen at (\d+)', (tmp_path / 'joining.log').read_text())
-    assert m, (tmp_path / 'joining.log').read_text()
+    m = re.search(r'subscriber seen at (\d+)', joining.log.read_text())
+    assert m, joining.log.read_text()
     seen_s = (int(m.group(1)) - times[0]) / 1e9
     print(f'joining sender: the first {numbers[0]} messages ({lost_s:.2f} s) before the '
           f'recorder matched it, all the rest recorded; it saw the recorder after '

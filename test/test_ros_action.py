@@ -4,7 +4,6 @@ closing the loop on the wall clock: an accepted goal gets feedback at >= 10 Hz (
 stamps) and a result; a goal the feedforward cannot follow is rejected, its reason in the
 log and the status; a goal replaced by a newer one gets an aborted result naming it; a
 cancelled goal comes to rest and ends CANCELED."""
-import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -104,21 +103,16 @@ def goal_states(loop) -> list[int]:
 
 
 def test_a_goal_replaced_by_a_newer_one_gets_an_aborted_result(loop):
-    first = subprocess.Popen([str(ROS2), 'action', 'send_goal', '--feedback', ACTION, TYPE,
-                              goal(1.0, 6)], env=loop.env, stdout=subprocess.PIPE,
-                             stderr=subprocess.STDOUT, text=True,
-                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    try:
-        assert wait_until(lambda: 'accepted: ends' in loop.procs['feedforward'].log
-                          .read_text().split('goal')[-1] or None, 60) is not None
-        # while it runs the goal is EXECUTING (as control_msgs' servers show it)
-        assert STATUS_EXECUTING in goal_states(loop)
-        second = send(loop, goal(0.2, 3))
-        assert 'SUCCEEDED' in second.stdout, second.stdout[-2000:]
-        out, _ = first.communicate(timeout=60)
-    finally:
-        if first.poll() is None:
-            first.kill()
+    first = loop.start_command('first', [ROS2, 'action', 'send_goal', '--feedback', ACTION,
+                                         TYPE, goal(1.0, 6)])
+    assert wait_until(lambda: 'accepted: ends' in loop.procs['feedforward'].log
+                      .read_text().split('goal')[-1] or None, 60) is not None
+    # while it runs the goal is EXECUTING (as control_msgs' servers show it)
+    assert STATUS_EXECUTING in goal_states(loop)
+    second = send(loop, goal(0.2, 3))
+    assert 'SUCCEEDED' in second.stdout, second.stdout[-2000:]
+    first.wait(60)
+    out = '\n'.join(first.lines())
     assert 'error_code: -6' in out and 'preempted by goal' in out, out[-2000:]
     assert 'ABORTED' in out
 

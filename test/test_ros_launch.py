@@ -11,8 +11,7 @@ from ul_inverse.core.models import get_model
 from ul_inverse.core.solver import Problem
 from ul_inverse.loop.processes import Loop
 
-from ros2_tools import (ROS2, colcon_workspace, installed_env, require_ros2, ros2, start,
-                        wait_until)
+from ros2_tools import ROS2, colcon_workspace, installed_env, require_ros2, ros2, wait_until
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -41,8 +40,8 @@ def crane_run(prefix, folder, launch_args):
         loop.env.update(installed_env(prefix))
         bag = folder / 'run.mcap'
         loop.start('recorder', ['record', '-o', str(bag)])
-        launch = start(loop, 'launch', [ROS2, 'launch', 'ul_inverse',
-                                        *launch_args(plant, folder)])
+        launch = loop.start_command('launch', [ROS2, 'launch', 'ul_inverse',
+                                               *launch_args(plant, folder)])
         for text in ('holding', 'start at outputs'):
             assert loop.wait_for_log('launch', text, 120), loop.tail('launch')
         for topic in ('/control', '/predicted_state', '/outputs', '/plan'):
@@ -83,8 +82,8 @@ def launch_feedforward(loop, prefix, *args: str, ready: str | None = 'holding'):
     """``ros2 launch ul_inverse feedforward.launch.py system:=two_mass ARGS`` in ``loop``,
     until its log shows ``ready``."""
     loop.env.update(installed_env(prefix))
-    start(loop, 'launch', [ROS2, 'launch', 'ul_inverse', 'feedforward.launch.py',
-                           'system:=two_mass', *args])
+    loop.start_command('launch', [ROS2, 'launch', 'ul_inverse', 'feedforward.launch.py',
+                                  'system:=two_mass', *args])
     if ready is not None:
         assert loop.wait_for_log('launch', ready, 120), loop.tail('launch')
 

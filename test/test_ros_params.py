@@ -81,19 +81,13 @@ def test_a_gains_file_is_a_parameter_file_and_gains_are_typed(nodes):
 
 def echo(loop, topic, seconds):
     """What ``ros2 topic echo TOPIC`` prints in ``seconds``."""
-    import signal
-    import subprocess
     from ros2_tools import ROS2
-    proc = subprocess.Popen([str(ROS2), 'topic', 'echo', topic,
-                             'diagnostic_msgs/msg/DiagnosticArray'], env=loop.env,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    try:
-        out, _ = proc.communicate(timeout=seconds)
-    except subprocess.TimeoutExpired:
-        proc.send_signal(signal.SIGINT)
-        out, _ = proc.communicate(timeout=20)
-    return out
+    name = f'echo{len(loop.procs)}'
+    proc = loop.start_command(name, [ROS2, 'topic', 'echo', topic,
+                                     'diagnostic_msgs/msg/DiagnosticArray'])
+    if proc.wait_for_line(lambda line: False, seconds) is None:    # (its output meanwhile)
+        loop.stop(name, grace=20.0)
+    return '\n'.join(proc.lines())
 
 
 def test_status_on_diagnostics_with_hardware_id_and_the_node_name(nodes):

@@ -10,7 +10,8 @@ started: SIGINT, then SIGTERM, then SIGKILL, each by its own pid.
 another (emulated) host (test/test_cross_host.py); ``ip netns exec`` execs the command, so
 the pid is still the node's own.
 
-No ROS import here: the processes are ``python -m ul_inverse.app.cli <subcommand> ...``.
+No ROS import here: the processes are ``python -m ul_inverse.app.cli <subcommand> ...``
+(``start``) or any other command (``start_command``: the tests' helpers, ``ros2``).
 """
 from __future__ import annotations
 
@@ -25,7 +26,7 @@ import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 DOMAIN_IDS = range(1, 101)          # usable ROS_DOMAIN_IDs on Linux (ports below 32768)
 LOCK_DIR = Path(tempfile.gettempdir()) / 'ul_inverse-domains'
@@ -98,6 +99,42 @@ class Proc:
     def running(self) -> bool:
         return self.popen.poll() is None
 
+    def wait(self, timeout: float) -> int:
+        """Its exit code once it ended by itself; LoopError (with its log) if it does not
+        within ``timeout`` s."""
+        try:
+            return self.popen.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            raise LoopError(f'{self.name} did not end within {timeout:g} s; log:\n'
+                            f'{self.tail()}') from None
+
+    def lines(self) -> list[str]:
+        """What it wrote so far (stdout and stderr), line by line, without the first line
+        ``$ command``."""
+        return self._log_lines()[1:]
+
+    def tail(self, lines: int = 30) -> str:
+        """The last ``lines`` lines of its log (the command line first, if in)."""
+        return '\n'.join(self._log_lines()[-lines:])
+
+    def _log_lines(self) -> list[str]:
+        try:
+            return self.log.read_text(errors='replace').splitlines()
+        except OSError:
+            return []
+
+    def wait_for_line(self, pred: Callable[[str], bool], timeout: float) -> str | None:
+        """The first line of its output for which ``pred`` is true, once it is there; None
+        on timeout, or when it ended without it."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            ended = not self.running()
+            line = next((x for x in self.lines() if pred(x)), None)
+            if line is not None or ended:
+                return line
+            time.sleep(0.05)
+        return None
+
 
 class Loop:
     """Processes of one run, in one private ROS domain."""
@@ -148,19 +185,27 @@ class Loop:
         self._sampling.set()
         self._lock.close()
 
-    def start(self, name: str, args: Sequence[str]) -> Proc:
-        """Start ``python -m ul_inverse.app.cli ARGS`` as ``name`` (its log: <log_dir>/<name>.log)."""
+    def start(self, name: str, args: Sequence[str], **kw: Any) -> Proc:
+        """Start ``python -m ul_inverse.app.cli ARGS`` as ``name`` (see :meth:`start_command`)."""
+        return self.start_command(name, [self.python, '-m', 'ul_inverse.app.cli', *args], **kw)
+
+    def start_command(self, name: str, cmd: Sequence[Any], *, env: Mapping[str, str] | None = None,
+                      cwd: str | Path | None = None) -> Proc:
+        """Start any command as ``name``: in the loop's domain and environment (``env``
+        added), under its prefix (``wrap``), in a session of its own, with SIGINT at its
+        default (a process started in the background of a non-interactive shell would
+        inherit it ignored); stdout and stderr to <log_dir>/<name>.log, after a first line
+        ``$ command``. Stopped with the loop."""
         if name in self.procs and self.procs[name].running():
             raise LoopError(f'{name} is already running')
         log = self.log_dir / f'{name}.log'
-        out = open(log, 'w')
-        cmd = [*self.prefix(name), self.python, '-m', 'ul_inverse.app.cli',
-               *[str(a) for a in args]]
-        out.write('$ ' + ' '.join(cmd) + '\n')
-        out.flush()
-        popen = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env=self.env,
-                                 start_new_session=True)
-        out.close()
+        cmd = [*self.prefix(name), *[str(a) for a in cmd]]
+        with open(log, 'w') as out:
+            out.write('$ ' + ' '.join(cmd) + '\n')
+            out.flush()
+            popen = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT,
+                                     env={**self.env, **(env or {})}, cwd=cwd,
+                                     start_new_session=True, preexec_fn=_sigint_default)
         proc = Proc(name, popen, log, time.monotonic())
         self.procs[name] = proc
         return proc
@@ -175,12 +220,7 @@ class Loop:
 
     def wait(self, name: str, timeout: float) -> int:
         """Wait for ``name`` to end by itself; LoopError (with its log) if it does not."""
-        proc = self.procs[name]
-        try:
-            return proc.popen.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            raise LoopError(f'{name} did not end within {timeout:g} s; log:\n'
-                            f'{self.tail(name)}') from None
+        return self.procs[name].wait(timeout)
 
     def stop(self, name: str, grace: float = STOP_GRACE) -> int | None:
         """SIGINT, then SIGTERM, then SIGKILL (each after ``grace`` s) to ``name``'s pid;
@@ -224,23 +264,13 @@ class Loop:
         return {name: p.popen.poll() for name, p in self.procs.items()}
 
     def tail(self, name: str, lines: int = 30) -> str:
-        try:
-            text = self.procs[name].log.read_text(errors='replace')
-        except OSError:
-            return ''
-        return '\n'.join(text.splitlines()[-lines:])
+        """The last ``lines`` lines of ``name``'s log (the command line first, if in)."""
+        return self.procs[name].tail(lines)
 
     def wait_for_log(self, name: str, text: str, timeout: float) -> bool:
-        """True once ``text`` appears in ``name``'s log (False on timeout or exit)."""
-        deadline = time.monotonic() + timeout
-        proc = self.procs[name]
-        while time.monotonic() < deadline:
-            try:
-                if text in proc.log.read_text(errors='replace'):
-                    return True
-            except OSError:
-                pass
-            if not proc.running():
-                return False
-            time.sleep(0.05)
-        return False
+        """True once ``text`` appears in ``name``'s output (False on timeout or exit)."""
+        return self.procs[name].wait_for_line(lambda line: text in line, timeout) is not None
+
+
+def _sigint_default() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
