@@ -136,6 +136,10 @@ def test_a_bad_trajectory_gets_one_line_naming_the_place_and_writes_nothing(tmp_
     (['solve', 'two_mass', '--trajectory', 'X', '--params', 'P_TEXT'], "parameter 'k' must be a number"),
     (['solve', 'two_mass', '--trajectory', 'BINARY'], 'not a text file'),
     (['analyze', 'elastic_arm', '--params', 'P_LINKS'], 'links must be 1 or 2'),
+    (['solve', 'two_mass', '--trajectory', 'X', '--params', 'P_NEG'],
+     "parameter 'm2' (mass 2 (output), kg) must be > 0, got -1"),
+    (['analyze', 'elastic_arm', '--params', 'P_ZERO_LINK'],
+     "parameter 'l' (link lengths, m) must be > 0, got 0"),
 ])
 def test_bad_arguments_get_one_clear_line(tmp_path, args, match):
     files = {
@@ -144,6 +148,8 @@ def test_bad_arguments_get_one_clear_line(tmp_path, args, match):
         'P_NAN': write(tmp_path / 'nan.yaml', 'k: .nan\n'),
         'P_TEXT': write(tmp_path / 'text.yaml', 'k: stiff\n'),
         'P_LINKS': write(tmp_path / 'links.yaml', 'links: 3\n'),
+        'P_NEG': write(tmp_path / 'neg.yaml', 'm2: -1\n'),
+        'P_ZERO_LINK': write(tmp_path / 'zero.yaml', 'l: [0.5, 0.0]\n'),
     }
     (tmp_path / 'binary.csv').write_bytes(b'\x00\x01\x02garbage\xff')
     files['BINARY'] = str(tmp_path / 'binary.csv')

@@ -36,11 +36,13 @@ class ModelError(ValueError):
 
 @dataclass(frozen=True)
 class Parameter:
-    """One model parameter: ``default`` is a float, or a tuple for a list parameter."""
+    """One model parameter: ``default`` is a float, or a tuple for a list parameter;
+    ``positive``: only values > 0 make physical sense (a mass, a length, a stiffness)."""
     name: str
     default: float | tuple[float, ...] | None
     unit: str = ''
     doc: str = ''
+    positive: bool = False
 
     @property
     def size(self) -> int:
@@ -164,7 +166,7 @@ def _check_value(param: Parameter, value: Any, where: str) -> Any:
         if not isinstance(value, (list, tuple)) or len(value) != param.size:
             raise ModelError(f'{where}: parameter {param.name!r} must be a list of '
                              f'{param.size} numbers, got {value!r}')
-        return tuple(_finite(param.name, x, where) for x in value)
+        return tuple(_positive(param, _finite(param.name, x, where), where) for x in value)
     if value is None and param.default is None:
         return None
     if isinstance(param.default, bool):     # a switch: true/false or 1/0, stored as 1.0/0.0
@@ -172,7 +174,14 @@ def _check_value(param: Parameter, value: Any, where: str) -> Any:
             return float(value)
         raise ModelError(f'{where}: parameter {param.name!r} must be true or false (or 1 '
                          f'or 0), got {value!r}')
-    return _finite(param.name, value, where)
+    return _positive(param, _finite(param.name, value, where), where)
+
+
+def _positive(param: Parameter, value: float, where: str) -> float:
+    if param.positive and not value > 0:
+        what = f' ({param.doc}, {param.unit})' if param.doc and param.unit else ''
+        raise ModelError(f'{where}: parameter {param.name!r}{what} must be > 0, got {value:g}')
+    return value
 
 
 def _finite(name: str, value: Any, where: str) -> float:

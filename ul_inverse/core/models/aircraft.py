@@ -31,15 +31,15 @@ V_MIN = 1.0             # m/s: below this the speed in the aerodynamic terms is 
 ALPHA_GUESS_MAX = 0.3   # rad: bound of the trim angle of attack used by ``nominal``
 
 PARAMETERS = (
-    Parameter('m', 1247.4, 'kg', 'mass'),
-    Parameter('Ix', 1420.9, 'kg m^2', 'roll inertia'),
-    Parameter('Iy', 4067.5, 'kg m^2', 'pitch inertia'),
-    Parameter('Iz', 4786.0, 'kg m^2', 'yaw inertia'),
+    Parameter('m', 1247.4, 'kg', 'mass', positive=True),
+    Parameter('Ix', 1420.9, 'kg m^2', 'roll inertia', positive=True),
+    Parameter('Iy', 4067.5, 'kg m^2', 'pitch inertia', positive=True),
+    Parameter('Iz', 4786.0, 'kg m^2', 'yaw inertia', positive=True),
     Parameter('Ixz', 0.0, 'kg m^2', 'product of inertia'),
-    Parameter('S', 17.09, 'm^2', 'wing area'),
-    Parameter('b', 10.18, 'm', 'span'),
-    Parameter('c', 1.737, 'm', 'mean aerodynamic chord'),
-    Parameter('rho', 1.225, 'kg/m^3', 'air density'),
+    Parameter('S', 17.09, 'm^2', 'wing area', positive=True),
+    Parameter('b', 10.18, 'm', 'span', positive=True),
+    Parameter('c', 1.737, 'm', 'mean aerodynamic chord', positive=True),
+    Parameter('rho', 1.225, 'kg/m^3', 'air density', positive=True),
     Parameter('CL0', 0.41, '', 'lift coefficient at alpha = 0'),
     Parameter('CLa', 4.44, '1/rad', ''),
     Parameter('CLq', 3.8, '1/rad', ''),
@@ -63,7 +63,7 @@ PARAMETERS = (
     Parameter('Cnda', -0.0035, '1/rad', ''),
     Parameter('Cndr', -0.072, '1/rad', ''),
     Parameter('delta_max', 0.5, 'rad', 'control surface deflection limit (aileron, elevator, '
-              'rudder; about 29 deg, added here: doc/models.md gives none)'),
+              'rudder; about 29 deg, added here: doc/models.md gives none)', positive=True),
     Parameter('control_forces', False, '', 'false: inverse model (control surfaces make '
               'moments only); true: the plant, CLde and CYdr included'),
 )

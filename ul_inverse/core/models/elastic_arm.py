@@ -15,16 +15,16 @@ from ..model import Equations, Model, Parameter, Symbols, lagrange
 G = 9.81
 
 ONE_LINK = (
-    Parameter('I', 1.0, 'kg m^2', 'link inertia about the joint'),
+    Parameter('I', 1.0, 'kg m^2', 'link inertia about the joint', positive=True),
     Parameter('MgL', 10.0, 'N m', 'gravity torque amplitude (V = -MgL cos q1)'),
-    Parameter('J', 1.0, 'kg m^2', 'rotor inertia (reflected through the gear)'),
-    Parameter('K', 100.0, 'N m/rad', 'joint stiffness'),
+    Parameter('J', 1.0, 'kg m^2', 'rotor inertia (reflected through the gear)', positive=True),
+    Parameter('K', 100.0, 'N m/rad', 'joint stiffness', positive=True),
 )
 TWO_LINK = (
-    Parameter('m', (1.0, 1.0), 'kg', 'link masses'),
-    Parameter('l', (0.5, 0.5), 'm', 'link lengths'),
-    Parameter('J', (0.05, 0.05), 'kg m^2', 'rotor inertias'),
-    Parameter('K', (100.0, 100.0), 'N m/rad', 'joint stiffnesses'),
+    Parameter('m', (1.0, 1.0), 'kg', 'link masses', positive=True),
+    Parameter('l', (0.5, 0.5), 'm', 'link lengths', positive=True),
+    Parameter('J', (0.05, 0.05), 'kg m^2', 'rotor inertias', positive=True),
+    Parameter('K', (100.0, 100.0), 'N m/rad', 'joint stiffnesses', positive=True),
 )
 
 

@@ -38,15 +38,17 @@ X_R = -0.45              # rudder position x_R / L
 X_H = -1.0               # position of the hull's share of the rudder force x_H / L
 
 PARAMETERS = (
-    Parameter('L', 50.0, 'm', 'length between perpendiculars'),
-    Parameter('B', 7.0, 'm', 'beam'),
-    Parameter('draft', 5.0, 'm', 'draft (T in the formulas of doc/models.md)'),
-    Parameter('Cb', 0.7, '', 'block coefficient'),
-    Parameter('rho', 1025.0, 'kg/m^3', 'water density'),
-    Parameter('T_surge', 50.0, 's', 'surge time constant: Xu = -(m - Xudot)/T_surge'),
+    Parameter('L', 50.0, 'm', 'length between perpendiculars', positive=True),
+    Parameter('B', 7.0, 'm', 'beam', positive=True),
+    Parameter('draft', 5.0, 'm', 'draft (T in the formulas of doc/models.md)', positive=True),
+    Parameter('Cb', 0.7, '', 'block coefficient', positive=True),
+    Parameter('rho', 1025.0, 'kg/m^3', 'water density', positive=True),
+    Parameter('T_surge', 50.0, 's', 'surge time constant: Xu = -(m - Xudot)/T_surge',
+              positive=True),
     Parameter('x_P', None, 'm', 'output point ahead of the CG; null: the point where the '
               'rudder alone makes no lateral acceleration'),
-    Parameter('delta_max', math.radians(35.0), 'rad', 'rudder limit |delta| <= delta_max'),
+    Parameter('delta_max', math.radians(35.0), 'rad', 'rudder limit |delta| <= delta_max',
+              positive=True),
 )
 
 

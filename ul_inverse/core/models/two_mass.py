@@ -7,9 +7,9 @@ import numpy as np
 from ..model import Equations, Model, Parameter, Symbols
 
 PARAMETERS = (
-    Parameter('m1', 1.0, 'kg', 'mass 1 (driven)'),
-    Parameter('m2', 1.0, 'kg', 'mass 2 (output)'),
-    Parameter('k', 100.0, 'N/m', 'spring stiffness'),
+    Parameter('m1', 1.0, 'kg', 'mass 1 (driven)', positive=True),
+    Parameter('m2', 1.0, 'kg', 'mass 2 (output)', positive=True),
+    Parameter('k', 100.0, 'N/m', 'spring stiffness', positive=True),
     Parameter('d', 0.5, 'm', 'spring rest length'),
 )
 
