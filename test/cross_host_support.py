@@ -1,13 +1,12 @@
 """Two hosts on this machine for test/test_cross_host.py: network namespaces of the test's
 own, joined by a veth pair (or routed through a slow, lossy userspace link), with
-addresses of their own; and the tracking error of a wall-clock run read from its bag.
+addresses of their own.
 
 Needs root. Everything made here is removed by ``Hosts.close`` (the test calls it in a
 ``finally``), and ``remove_stale`` removes what a killed run left (its pid is gone).
 """
 from __future__ import annotations
 
-import math
 import os
 import re
 import shutil
@@ -16,11 +15,6 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-
-import numpy as np
-
-from ul_inverse.bag.reader import BagReader
-from ul_inverse.app.loop_bag import decoder
 
 PREFIX = 'ulix'                     # namespaces: ulix-<pid>-<tag>-a, -b, -r
 NET_AB = '10.231.71'                # the two hosts on one link: .1 (A) and .2 (B)
@@ -205,40 +199,3 @@ class Hosts:
         for ns in reversed(self.made):
             _ip('netns', 'del', ns, check=False)
         self.made.clear()
-
-
-# --- reading a wall-clock run ---------------------------------------------------------
-
-def tracking_against_plans(problem, bag: Path, run, t_from: float, origin: float) -> dict:
-    """|y - Phi(q_d)| at the plant's output stamps from ``t_from`` (s, ROS time), q_d from
-    the latest recorded plan at each stamp (cubic Hermite, as the plant interpolates it).
-    On the wall clock the feedforward's control stamps seldom meet the plant's 5 ms grid,
-    so ``tracking`` (common stamps) has few samples there."""
-    from ul_inverse.loop.simulation import PlanTable
-    decode = decoder()
-    plans = []
-    with BagReader(bag) as reader:
-        for m in reader.messages(['/plan']):
-            msg = decode(m.data, m.type)
-            t0 = msg.header.stamp.sec - origin + msg.header.stamp.nanosec * 1e-9
-            tt = np.array([t0 + p.time_from_start.sec + p.time_from_start.nanosec * 1e-9
-                           for p in msg.points])
-            table = PlanTable()
-            table.update(tt, np.array([p.positions for p in msg.points]),
-                         np.array([p.velocities for p in msg.points]))
-            plans.append((t0, table))
-    plans.sort(key=lambda x: x[0])
-    starts = np.array([t0 for t0, _ in plans])
-    outs = run['outputs']
-    t = outs.t - origin
-    sel = t >= t_from - origin
-    t, y = t[sel], outs.values['position'][sel]
-    err = []
-    for ti, yi in zip(t, y):
-        i = int(np.searchsorted(starts, ti, side='right')) - 1
-        got = plans[i][1].at_many(np.array([ti])) if i >= 0 else None
-        if got is not None:
-            err.append(np.linalg.norm(yi - problem.Phi(got[0][0])))
-    err = np.array(err)
-    return {'rms': float(np.sqrt(np.mean(err ** 2))) if len(err) else math.nan,
-            'max': float(err.max()) if len(err) else math.nan, 'samples': len(err)}

@@ -7,7 +7,8 @@ import numpy as np
 
 from ul_inverse.core.models import get_model
 from ul_inverse.core.solver import Problem
-from ul_inverse.app.loop_bag import read_run, tracking
+from ul_inverse.bag.loopbag import read_loop_bag
+from ul_inverse.loop.tracking import tracking
 from ul_inverse.app.loop_run import run_loop
 from ul_inverse.app.scenarios import Scenario
 
@@ -16,7 +17,7 @@ def loop_run(sc: Scenario, folder: Path, name: str = 'run', **kw):
     """(result, arrays of the bag, model, nominal problem) of one run of ``sc``."""
     model = get_model(sc.system, {'links': sc.links} if sc.links else {})
     res = run_loop(sc, folder / f'{name}.mcap', log_dir=folder / f'{name}-logs', **kw)
-    return res, read_run(res.bag, model), model, Problem(model)
+    return res, read_loop_bag(res.bag).arrays(model), model, Problem(model)
 
 
 def rms_after(problem, run, t_from: float) -> float:
@@ -74,33 +75,16 @@ def newton_plans(system: str, bag: Path, model, params: dict | None = None):
     """(u, u from Newton's laws) over every plan of the run: each ``/control_plan`` (the
     inputs the plant applies) against the states of the ``/plan`` of the same stamp, as in
     newton_control; stacked."""
-    from ul_inverse.app.loop_bag import decoder
-    from ul_inverse.bag.reader import BagReader
-    decode = decoder()
-
-    def arrays(msg, names, fields):
-        idx = [list(msg.joint_names).index(n) for n in names]
-        ns0 = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
-        t = np.array([ns0 + p.time_from_start.sec * 10**9 + p.time_from_start.nanosec
-                      for p in msg.points]) / 1e9
-        return ns0, t, [np.array([np.asarray(getattr(p, f))[idx] for p in msg.points])
-                        for f in fields]
-    plans, controls = {}, {}
-    with BagReader(bag) as reader:
-        for m in reader.messages():
-            if m.topic == '/plan':
-                ns0, t, (q, v) = arrays(decode(m.data, m.type), model.q_names,
-                                        ('positions', 'velocities'))
-                plans[ns0] = (t, q, v)
-            elif m.topic == '/control_plan':
-                ns0, t, (u,) = arrays(decode(m.data, m.type), model.u_names, ('effort',))
-                controls[ns0] = (t, u)
+    bag = read_loop_bag(bag)
+    plans = {p.stamp: p for p in bag.plans('plan', model.q_names)}
+    controls = {p.stamp: p for p in bag.plans('control_plan', model.u_names, ('effort',))}
     us, uns = [], []
     for ns0 in sorted(set(plans) & set(controls)):
-        (t, q, v), (tu, u) = plans[ns0], controls[ns0]
-        if len(t) < 3 or not np.array_equal(t, tu):
+        plan, control = plans[ns0], controls[ns0]
+        if len(plan.t) < 3 or not np.array_equal(plan.t, control.t):
             continue
-        _, ui, un = _newton(system, t, q, v, u, params)
+        _, ui, un = _newton(system, plan.t, plan.values['positions'],
+                            plan.values['velocities'], control.values['effort'], params)
         us.append(ui)
         uns.append(un)
     return np.vstack(us), np.vstack(uns), len(us)

@@ -9,7 +9,7 @@ import pytest
 from ul_inverse.bag import BagError, BagWriter, Topic
 from ul_inverse.bag.cdr import encode_joint_state
 from ul_inverse.app.bagplot import collect, plot_bag
-from ul_inverse.bag.reader import BagReader
+from ul_inverse.bag.loopbag import read_loop_bag
 from ul_inverse.bag.results import write_result_mcap
 
 T0 = 1_700_000_000_000_000_000
@@ -31,8 +31,7 @@ def live_bag(path):
 
 
 def test_collect_reads_actual_outputs_inputs_and_states(tmp_path):
-    with BagReader(live_bag(tmp_path / 'a.mcap')) as reader:
-        series = collect(reader)
+    series = collect(read_loop_bag(live_bag(tmp_path / 'a.mcap')))
     times, values = series['actual'].data['y']
     assert len(times) == 20 and values[3] == pytest.approx(0.3)
     assert series['applied'].data['F'][1][0] == 1.1
@@ -86,8 +85,7 @@ def test_a_new_desired_trajectory_replaces_the_rest_of_the_old_one(tmp_path):
         w.write(cid, trajectory_cdr(T0, ['y'], [(0, [0.0]), (1, [1.0]), (2, [2.0])]), T0)
         w.write(cid, trajectory_cdr(T0 + 1_500_000_000, ['y'], [(0, [5.0]), (1, [6.0])]),
                 T0 + 1)
-    with BagReader(tmp_path / 'd.mcap') as reader:
-        times, values = collect(reader)['desired'].data['y']
+    times, values = collect(read_loop_bag(tmp_path / 'd.mcap'))['desired'].data['y']
     assert values == [0.0, 1.0, 5.0, 6.0]
     assert [t - T0 for t in times] == [0, 10**9, 1_500_000_000, 2_500_000_000]
 
@@ -98,7 +96,6 @@ def test_topics_of_different_types_are_each_decoded_with_their_own_schema(tmp_pa
         outs = w.add_topic(Topic('/outputs', JS))
         w.write(traj, trajectory_cdr(T0, ['y'], [(0, [1.0])]), T0)
         w.write(outs, encode_joint_state(T0, ['y'], [2.0]), T0)
-    with BagReader(tmp_path / 'm.mcap') as reader:
-        series = collect(reader)
+    series = collect(read_loop_bag(tmp_path / 'm.mcap'))
     assert series['desired'].data['y'][1] == [1.0]
     assert series['actual'].data['y'][1] == [2.0]

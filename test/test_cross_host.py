@@ -28,10 +28,11 @@ from pathlib import Path
 
 import pytest
 
-from cross_host_support import Hosts, remove_stale, tracking_against_plans, why_not
+from cross_host_support import Hosts, remove_stale, why_not
 from ul_inverse.core.models import get_model
 from ul_inverse.core.solver import Problem
-from ul_inverse.app.loop_bag import read_run, tracking
+from ul_inverse.bag.loopbag import read_loop_bag
+from ul_inverse.loop.tracking import tracking
 from ul_inverse.app.loop_run import run_loop
 from ul_inverse.app.scenarios import scenario
 from ul_inverse.loop.processes import Loop, ros_args
@@ -89,7 +90,7 @@ def test_the_loop_closes_across_two_hosts(link, tmp_path):
                    env={'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET'},
                    wrap={'feedforward': link.exec_(link.a), '*': link.exec_(link.b)})
     crossed = link.bytes_received(link.b, link.dev_b) - rx0
-    run = read_run(res.bag, model)
+    run = read_loop_bag(res.bag).arrays(model)
     rms = tracking(problem, run, 2.0)['rms']
     ps, ff = run['plant_status'][-1], run['status'][-1]
     print(f'\nacross two hosts (SUBNET): RMS after 2 s {rms:.4g} m, wall {res.wall:.1f} s, '
@@ -227,8 +228,8 @@ def test_a_slow_lossy_link_costs_the_wall_clock_loop_no_tracking(routed, tmp_pat
     w = run_wall_clock(routed, sc, tmp_path)
     counts = routed.relay_counts()
     assert counts, (tmp_path / 'relay.log').read_text()
-    run = read_run(w.bag, model)
-    tr = tracking_against_plans(Problem(model), w.bag, run, w.t_splice, w.origin)
+    run = read_loop_bag(w.bag).arrays(model)
+    tr = tracking(Problem(model), run, w.t_splice, reference='plans')
     ps = run['plant_status'][-1]
     lost = counts['dropped'] / max(counts['in'], 1)
     print(f'\nslow lossy link ({DELAY_S * 1e3:g} +- {JITTER_S * 1e3:g} ms, {LOSS:.0%} loss, '

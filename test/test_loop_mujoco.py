@@ -8,7 +8,7 @@ import pytest
 
 from conftest import ROOT
 from loop_support import all_finite, loop_run, rms_after
-from ul_inverse.app.loop_bag import tracking
+from ul_inverse.loop.tracking import tracking
 from ul_inverse.app.scenarios import Scenario, scenario
 
 pytestmark = pytest.mark.ros

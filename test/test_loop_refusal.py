@@ -3,7 +3,7 @@ feedforward keeps its plan and keeps running, and a good goal afterwards is take
 import numpy as np
 import pytest
 
-from ul_inverse.app.loop_bag import read_run
+from ul_inverse.bag.loopbag import read_loop_bag
 from ul_inverse.core.models import get_model
 from ul_inverse.loop.processes import Loop, ros_args
 
@@ -53,7 +53,7 @@ def test_bad_goals_are_refused_and_the_node_keeps_running(tmp_path):
         assert loop.procs['feedforward'].running()
         loop.stop('feedforward')
         loop.stop('recorder', grace=10.0)
-    run = read_run(tmp_path / 'run.mcap', get_model('overhead_crane'))
+    run = read_loop_bag(tmp_path / 'run.mcap').arrays(get_model('overhead_crane'))
     last = run['status'][-1]
     assert last['goals_refused'] == str(len(BAD)) and last['goals_accepted'] == '1'
     u = run['control'].values['effort']

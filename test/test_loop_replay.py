@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from ul_inverse.app.loop_bag import read_run
+from ul_inverse.bag.loopbag import read_loop_bag
 from ul_inverse.app.scenarios import scenario
 from ul_inverse.loop.processes import Loop, ros_args
 from loop_support import loop_run
@@ -40,7 +40,7 @@ def test_replayed_goals_reproduce_the_recorded_control(tmp_path):
         assert loop.wait('plant', 90) == 0, loop.tail('plant')
         loop.stop('feedforward')
         loop.stop('recorder', grace=10.0)
-    again = read_run(tmp_path / 'replayed.mcap', model)
+    again = read_loop_bag(tmp_path / 'replayed.mcap').arrays(model)
     assert again['status'][-1]['goals_accepted'] == '2'
     a = dict(zip(np.round(live['control'].t, 9), live['control'].values['effort']))
     b = dict(zip(np.round(again['control'].t, 9), again['control'].values['effort']))

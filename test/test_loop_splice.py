@@ -6,7 +6,7 @@ import re
 import numpy as np
 import pytest
 
-from ul_inverse.app.loop_bag import tracking
+from ul_inverse.loop.tracking import tracking
 from ul_inverse.app.scenarios import scenario
 from ul_inverse.loop.processes import discovery_profile, reserve_domain_id
 from loop_support import all_finite, loop_run

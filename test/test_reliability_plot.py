@@ -10,7 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from ul_inverse.app.bagplot import _decoders, accepted_goals, collect, goal_digest
+from ul_inverse.app.bagplot import accepted_goals, collect, goal_digest
+from ul_inverse.bag.loopbag import decoders, read_loop_bag
 from ul_inverse.bag.reader import BagReader
 
 pytestmark = pytest.mark.ros
@@ -29,23 +30,21 @@ def demo_bag(tmp_path_factory) -> Path:
 
 def test_every_recorded_topic_of_a_loop_bag_decodes(demo_bag):
     with BagReader(demo_bag) as reader:
-        decoders = _decoders(reader)
-        assert set(decoders) == set(reader.topics)
+        decode = decoders(reader)
+        assert set(decode) == set(reader.topics)
         for topic in ('/clock', '/plan', '/desired_outputs', '/feedforward/status'):
             assert topic in reader.topics
         for topic in reader.topics:
             for m in reader.messages([topic]):
-                assert decoders[topic](m.data) is not None, topic
-        assert all(d.failed == 0 for d in decoders.values())
+                assert decode[topic](m.data) is not None, topic
+        assert all(d.failed == 0 for d in decode.values())
 
 
 def test_the_goal_the_feedforward_accepted_is_the_desired_one(demo_bag):
-    with BagReader(demo_bag) as reader:
-        decoders = _decoders(reader)
-        accepted = accepted_goals(reader, decoders)
-        goals = [decoders['/desired_outputs'](m.data)
-                 for m in reader.messages(['/desired_outputs'])]
-        series = collect(reader)
+    bag = read_loop_bag(demo_bag)
+    accepted = accepted_goals(bag)
+    goals = [r.msg for r in bag.records['desired_outputs']]
+    series = collect(bag)
     assert accepted and {goal_digest(g) for g in goals} <= accepted
     assert set(series['desired'].data) == {'s'}
     for key in ('actual', 'feedforward', 'applied', 'state', 'predicted'):

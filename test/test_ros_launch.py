@@ -5,7 +5,8 @@ loop.launch.xml (from a parameter file) tracks the demo's goal as the demo does 
 1 cm after 2 s); feedforward.launch.py brings the feedforward up in a namespace."""
 import pytest
 
-from ul_inverse.app.loop_bag import read_run, tracking
+from ul_inverse.bag.loopbag import read_loop_bag
+from ul_inverse.loop.tracking import tracking
 from ul_inverse.app.scenarios import TRACK_FROM, scenario
 from ul_inverse.core.models import get_model
 from ul_inverse.core.solver import Problem
@@ -55,7 +56,7 @@ def crane_run(prefix, folder, launch_args):
         assert 'ran ' in loop.log_dir.joinpath('launch.log').read_text(), loop.tail('launch')
         loop.stop('recorder', grace=10.0)
     model = get_model('overhead_crane')
-    return tracking(Problem(model), read_run(bag, model), TRACK_FROM)
+    return tracking(Problem(model), read_loop_bag(bag).arrays(model), TRACK_FROM)
 
 
 def _py_args(plant, folder):

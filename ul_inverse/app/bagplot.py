@@ -5,31 +5,28 @@
 2. inputs: feedforward (``control``) vs applied (``applied_control``), efforts;
 3. states: measured ``joint_states`` positions (and ``predicted_state``, dashed).
 
-Messages are decoded with rosbags from the bag's own schemas (the ROS 2 Jazzy types when a
-schema cannot be parsed), so no ROS is needed; a message that does not decode is skipped
-with a warning, never the plot. Time of a message: its header stamp, or when that is zero
-its receive time (on the simulated clock when the bag has ``/clock``); the axis starts at
-the earliest time plotted. Desired outputs: the goals the feedforward accepted (its
-``feedforward/status`` names them), with the model's output names only.
+The bag is read by ``ul_inverse.bag.loopbag``: messages decoded with rosbags from the bag's
+own schemas (the ROS 2 Jazzy types when a schema cannot be parsed), so no ROS is needed; a
+message that does not decode is skipped with a warning, never the plot. Time of a message:
+its header stamp, or when that is zero its receive time (on the simulated clock when the
+bag has ``/clock``); the axis starts at the earliest time plotted. Desired outputs: the
+goals the feedforward accepted (its ``feedforward/status`` names them), with the model's
+output names only.
 """
 from __future__ import annotations
 
-import bisect
 import os
-import sys
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable
 
 from ..bag.errors import BagError
-from ..bag.reader import BagReader
+from ..bag.loopbag import LoopBag, read_loop_bag
 from ..loop.goals import goal_digest
 
 PLOTTED = ('desired_outputs', 'plan', 'outputs', 'control', 'applied_control', 'joint_states',
            'predicted_state')
-CLOCK = '/clock'
-STATUS = 'feedforward/status'
 _NS = 1e-9
 
 
@@ -48,137 +45,43 @@ class Series:
         return any(times for times, _ in self.data.values())
 
 
-class SimClock:
-    """Receive time (wall) -> simulated time, from the bag's /clock messages."""
-
-    def __init__(self, samples: list[tuple[int, int]]) -> None:
-        samples.sort()
-        self.log = [a for a, _ in samples]
-        self.sim = [b for _, b in samples]
-
-    def __call__(self, log_time: int) -> int:
-        if not self.log:
-            return log_time
-        i = bisect.bisect_right(self.log, log_time) - 1
-        return self.sim[max(i, 0)]
-
-
-def _stamp(msg: Any) -> int:
-    stamp = msg.header.stamp
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
-
-
-def _typestores(reader: BagReader):
-    """(the bag's own types, rosbags' ROS 2 Jazzy types): rosbags typestores."""
-    from rosbags.typesys import Stores, get_typestore, get_types_from_msg
-    own = get_typestore(Stores.EMPTY)
-    for msgtype, definition in sorted(reader.definitions.items()):
-        if definition.encoding != 'ros2msg':
-            continue
-        try:
-            types = get_types_from_msg(definition.text, msgtype)
-            own.register({k: v for k, v in types.items() if k not in own.types})
-        except Exception as exc:    # a schema rosbags cannot parse: the built-in types
-            print(f'plot: {msgtype}: schema not parsed ({exc}); using the Jazzy type',
-                  file=sys.stderr)
-    return own, get_typestore(Stores.ROS2_JAZZY)
-
-
-def _decoders(reader: BagReader):
-    """Per topic: CDR bytes -> message (rosbags), or None for a message that does not
-    decode (warned once per topic)."""
-    stores = _typestores(reader)
-    out = {}
-    for name, topic in reader.topics.items():
-        if topic.serialization_format != 'cdr':
-            continue
-        store = next((st for st in stores if topic.type in st.types), None)
-        if store is not None:
-            out[name] = _Decoder(name, topic.type, store)
-    return out
-
-
-class _Decoder:
-    def __init__(self, topic: str, msgtype: str, store: Any) -> None:
-        self.topic, self.msgtype, self.store, self.failed = topic, msgtype, store, 0
-
-    def __call__(self, data: bytes) -> Any:
-        try:
-            return self.store.deserialize_cdr(data, self.msgtype)
-        except Exception as exc:
-            self.failed += 1
-            if self.failed == 1:
-                print(f'plot: {self.topic}: a message does not decode as {self.msgtype} '
-                      f'({type(exc).__name__}: {exc}); skipping such messages',
-                      file=sys.stderr)
-            return None
-
-
-def accepted_goals(reader: BagReader, decoders: dict) -> set[str] | None:
+def accepted_goals(bag: LoopBag) -> set[str] | None:
     """Digests of the goals the feedforward's status reports as accepted; None if the bag
     has no such status."""
-    name = _match(reader, STATUS)
-    if name is None or name not in decoders:
+    if 'feedforward/status' not in bag.records:
         return None
     found: set[str] = set()
-    for m in reader.messages([name]):
-        msg = decoders[name](m.data)
-        for status in (msg.status if msg is not None else ()):
+    for r in bag.records['feedforward/status']:
+        for status in r.msg.status:
             values = {kv.key: kv.value for kv in status.values}
             if values.get('goal_status') == 'accepted' and values.get('goal'):
                 found.add(values['goal'])
     return found or None
 
 
-def _match(reader: BagReader, short: str) -> str | None:
-    """The bag's topic for a loop topic name: ``/short`` or ``/<ns>/short``."""
-    if '/' + short in reader.topics:
-        return '/' + short
-    candidates = sorted(n for n in reader.topics if n.endswith('/' + short))
-    return candidates[0] if candidates else None
-
-
-def collect(reader: BagReader) -> dict[str, Series]:
+def collect(bag: LoopBag) -> dict[str, Series]:
     """Per panel entry ('desired', 'actual', 'feedforward', 'applied', 'state',
-    'predicted', 'plan'), the decoded samples."""
-    decoders = _decoders(reader)
-    topics = {short: _match(reader, short) for short in PLOTTED}
-    clock_samples: list[tuple[int, int]] = []
-    if CLOCK in decoders:
-        for m in reader.messages([CLOCK]):
-            msg = decoders[CLOCK](m.data)
-            if msg is not None:
-                c = msg.clock
-                clock_samples.append((m.log_time,
-                                      int(c.sec) * 1_000_000_000 + int(c.nanosec)))
-    sim = SimClock(clock_samples)
-    accepted = accepted_goals(reader, decoders)
+    'predicted', 'plan'), the samples of the bag's loop topics (times: ``Record.time``)."""
+    accepted = accepted_goals(bag)
     outputs: set[str] = set()
     series = {k: Series() for k in ('desired', 'plan', 'actual', 'feedforward', 'applied',
                                     'state', 'predicted')}
-    wanted = {name: short for short, name in topics.items() if name and name in decoders}
-    for m in reader.messages(list(wanted)):
-        short = wanted[m.topic]
-        msg = decoders[m.topic](m.data)
-        if msg is None:
-            continue
-        t = _stamp(msg) or sim(m.log_time)
-        if short == 'desired_outputs':
-            if accepted is None or goal_digest(msg) in accepted:
-                _add_trajectory(series['desired'], msg, t)
-        elif short == 'plan':
-            _add_trajectory(series['plan'], msg, t)
-        elif short == 'outputs':
-            outputs.update(msg.name)
-            _add_joint_state(series['actual'], msg, t, 'position')
-        elif short == 'control':
-            _add_joint_state(series['feedforward'], msg, t, 'effort')
-        elif short == 'applied_control':
-            _add_joint_state(series['applied'], msg, t, 'effort')
-        elif short == 'joint_states':
-            _add_joint_state(series['state'], msg, t, 'position')
-        elif short == 'predicted_state':
-            _add_joint_state(series['predicted'], msg, t, 'position')
+    panels = {'outputs': ('actual', 'position'), 'control': ('feedforward', 'effort'),
+              'applied_control': ('applied', 'effort'), 'joint_states': ('state', 'position'),
+              'predicted_state': ('predicted', 'position')}
+    for short in PLOTTED:
+        for r in bag.records.get(short, ()):
+            msg, t = r.msg, r.time
+            if short == 'desired_outputs':
+                if accepted is None or goal_digest(msg) in accepted:
+                    _add_trajectory(series['desired'], msg, t)
+            elif short == 'plan':
+                _add_trajectory(series['plan'], msg, t)
+            else:
+                key, field_name = panels[short]
+                if short == 'outputs':
+                    outputs.update(msg.name)
+                _add_joint_state(series[key], msg, t, field_name)
     if outputs:         # goals naming anything else were refused: not desired outputs
         series['desired'].data = defaultdict(lambda: ([], []), {
             k: v for k, v in series['desired'].data.items() if k in outputs})
@@ -215,8 +118,7 @@ def _t0(series: Iterable[Series]) -> int:
 def plot_bag(bag: str | os.PathLike, out: str | os.PathLike | None = None) -> str:
     """Write the PNG for ``bag`` (default: <bag>.plot.png, beside the demo's own <bag>.png,
     never over an existing file unless ``out`` names it); returns its path."""
-    with BagReader(bag) as reader:
-        series = collect(reader)
+    series = collect(read_loop_bag(bag, (*PLOTTED, 'feedforward/status'), warn_as='plot'))
     if not any(series[k] for k in ('actual', 'desired', 'feedforward', 'applied', 'state',
                                    'predicted')):
         raise BagError(f'{bag}: nothing to plot (none of the topics '

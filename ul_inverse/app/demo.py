@@ -10,7 +10,8 @@ plant runs the machine's URDF in MuJoCo (default system then the overhead crane 
 URDF, ``config/models/overhead_crane_urdf.yaml``, in the built-in crane's scenario).
 
 The scenarios are in ``ul_inverse.app.scenarios``, the run in ``ul_inverse.app.loop_run``,
-reading its bag back, the tracking error and the plot in ``ul_inverse.app.loop_bag``.
+reading its bag back in ``ul_inverse.bag.loopbag``, the tracking error in
+``ul_inverse.loop.tracking``, the plot in ``ul_inverse.app.runplot``.
 """
 from __future__ import annotations
 
@@ -23,8 +24,10 @@ from typing import Sequence
 
 import numpy as np
 
-from .loop_bag import Series, plot_run, read_run, tracking
+from ..bag.loopbag import Series, read_loop_bag
+from ..loop.tracking import tracking
 from .loop_run import RunResult, run_loop
+from .runplot import plot_run
 from .scenarios import URDF_CRANE, Scenario, scenario
 
 DEFAULT_SYSTEM = 'overhead_crane'
@@ -102,7 +105,7 @@ def _system(args: argparse.Namespace) -> str:
 
 def _report(sc: Scenario, name: str, model, problem, bag: Path, res: RunResult) -> None:
     """The run's plot beside its bag, and the summary on stdout."""
-    run = read_run(res.bag, model)
+    run = read_loop_bag(res.bag).arrays(model)
     tr = tracking(problem, run, sc.track_from, sc.tracked)
     tracked = ', '.join(model.output_names[j] for j in
                         (sc.tracked if sc.tracked is not None else range(model.m)))

@@ -3,6 +3,7 @@
 - :class:`BagWriter` (``writer``): writes a bag with mcap's writer; never overwrites,
   flushes every ``FLUSH_PERIOD_S``, closes safely twice, survives a full disk.
 - :class:`BagReader` (``reader``): topics and raw messages of a finished bag.
+- ``loopbag.read_loop_bag``: a loop bag's topics decoded (rosbags) and as arrays.
 - ``recover``: rebuilds a bag whose writer was killed (mcap's stream reader).
 - ``schemas``: full ``ros2msg`` definitions; ``qos``: rosbag2's QoS YAML and adaptation
   rules; ``metadata``: the ``rosbag2`` metadata record; ``cdr``: JointStates serialized

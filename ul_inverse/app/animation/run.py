@@ -93,13 +93,11 @@ def load_run(bag: str | Path, *, system: str | None = None, params: str | None =
              links: int | None = None) -> Run:
     """The run recorded in ``bag`` (what is taken from where: the docstring of
     ``ul_inverse.app.animate``)."""
-    from ..bagplot import collect
-    from ...bag.reader import BagReader
+    from ..bagplot import PLOTTED, collect
+    from ...bag.loopbag import read_loop_bag
     from ...loop.drawing import Machine
-    with BagReader(bag) as reader:
-        series = collect(reader)
-        meta = reader.rosbag2_metadata() or {}
-    custom = meta.get('custom_data') or {}
+    loop_bag = read_loop_bag(bag, (*PLOTTED, 'feedforward/status'), warn_as='plot')
+    series, custom = collect(loop_bag), loop_bag.custom
     state_key = 'state' if series['state'] else 'predicted'
     state_topic = 'joint_states' if state_key == 'state' else 'predicted_state'
     if not series[state_key]:
