@@ -255,59 +255,13 @@ def sent(log: Path) -> list[tuple[int, int]]:
 
 
 def recorded(bag: Path, topic: str) -> dict[str, list[int]]:
-    """Per publisher tag, the numbers of its JointStates on ``topic`` in the bag."""
-    from rosbags.typesys import Stores, get_typestore
-    from ul_inverse.bag.reader import BagReader
-    store = get_typestore(Stores.ROS2_JAZZY)
+    """Per publisher tag, the numbers of its JointStates on ``topic`` (a loop topic's short
+    name) in the bag."""
+    from ul_inverse.bag.loopbag import read_loop_bag
     out: dict[str, list[int]] = {}
-    with BagReader(bag) as reader:
-        for m in reader.messages([topic]):
-            msg = store.deserialize_cdr(m.data, m.type)
-            out.setdefault(str(msg.name[0]), []).append(int(msg.position[0]))
+    for r in read_loop_bag(bag, [topic]).records.get(topic, ()):
+        out.setdefault(str(r.msg.name[0]), []).append(int(r.msg.position[0]))
     return out
-
-
-def read_loop_bag(bag: Path) -> dict[str, Any]:
-    """The topics the reliability tests look at, decoded (rosbags): per topic a list of
-    (log time s, stamp s, message); the status as (log time s, values, message)."""
-    from rosbags.typesys import Stores, get_typestore
-    from ul_inverse.bag.reader import BagReader
-    store = get_typestore(Stores.ROS2_JAZZY)
-    out: dict[str, Any] = {'counts': {}, 'status': []}
-    wanted = ('/control', '/predicted_state', '/outputs', '/plan')
-    with BagReader(bag) as reader:
-        out['counts'] = dict(reader.topic_counts)
-        for m in reader.messages([*wanted, '/feedforward/status']):
-            msg = store.deserialize_cdr(m.data, m.type)
-            if m.topic == '/feedforward/status':
-                st = msg.status[0]
-                out['status'].append((m.log_time / 1e9, {kv.key: kv.value
-                                                         for kv in st.values}, st.message))
-                continue
-            stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-            out.setdefault(m.topic, []).append((m.log_time / 1e9, stamp, msg))
-    return out
-
-
-def tracking_error(run: dict[str, Any], problem) -> tuple:
-    """(receive times s, |y - Phi(q_d)|) at the plant's outputs, q_d the feedforward's
-    predicted_state interpolated at the outputs' stamps (wall-clock stamps)."""
-    import numpy as np
-    pred = sorted(((s, np.asarray(m.position, float)) for _, s, m in run['/predicted_state']),
-                  key=lambda x: x[0])
-    tp = np.array([s for s, _ in pred])
-    tp, first = np.unique(tp, return_index=True)
-    Q = np.array([q for _, q in pred])[first]
-    outs = sorted(((s, t, np.asarray(m.position, float)) for t, s, m in run['/outputs']),
-                  key=lambda x: x[0])
-    ts = np.array([s for s, _, _ in outs])
-    keep = (ts >= tp[0]) & (ts <= tp[-1])
-    ts = ts[keep]
-    Y = np.array([y for _, _, y in outs])[keep]
-    recv = np.array([t for _, t, _ in outs])[keep]
-    Qi = np.column_stack([np.interp(ts, tp, Q[:, j]) for j in range(Q.shape[1])])
-    Yd = np.array([problem.Phi(q) for q in Qi])
-    return recv, np.linalg.norm(Y - Yd, axis=1)
 
 
 def start_helper(kind: str, spec: dict[str, Any], env: dict[str, str], log: Path

@@ -19,11 +19,12 @@ import time
 import numpy as np
 import pytest
 
-from reliability_support import (MALFORMED, read_loop_bag, start_helper, tracking_error,
-                                 wait_for_text)
+from reliability_support import MALFORMED, start_helper, wait_for_text
+from ul_inverse.bag.loopbag import read_loop_bag
 from ul_inverse.core.models import get_model
 from ul_inverse.core.solver import Problem
 from ul_inverse.loop.processes import Loop, ros_args
+from ul_inverse.loop.tracking import tracking
 
 pytestmark = pytest.mark.ros
 
@@ -95,13 +96,16 @@ def run(tmp_path_factory):
         loop.stop('feedforward')
         loop.stop('recorder', grace=15.0)
         logs = {name: loop.tail(name, 60) for name in loop.procs}
-    return {'t': t, 'bag': read_loop_bag(tmp / 'run.mcap'), 'logs': logs, 'drop_rc': drop_rc,
-            'flood': json.loads((tmp / 'flood.json').read_text()),
-            'problem': Problem(get_model(SYSTEM))}
+    model = get_model(SYSTEM)
+    bag = read_loop_bag(tmp / 'run.mcap', ('control', 'predicted_state', 'outputs', 'plan',
+                                           'feedforward/status'))
+    return {'t': t, 'bag': bag, 'arrays': bag.arrays(model),
+            'status': bag.statuses('feedforward/status'), 'logs': logs, 'drop_rc': drop_rc,
+            'flood': json.loads((tmp / 'flood.json').read_text()), 'problem': Problem(model)}
 
 
 def statuses_between(run, a: float, b: float) -> list[dict]:
-    return [v for t, v, _ in run['bag']['status'] if a <= t < b]
+    return [s.values for s in run['status'] if a <= s.received < b]
 
 
 def test_control_keeps_coming_through_the_flood(run):
@@ -111,7 +115,7 @@ def test_control_keeps_coming_through_the_flood(run):
     sender and the parsing of 1000 goals/s share the two cores), the longest gap within 5x
     the baseline's or 1 s (measured 261 ms against 67 ms)."""
     t = run['t']
-    times = np.array([lt for lt, _, _ in run['bag']['/control']])
+    times = np.sort(run['arrays']['control'].received)
 
     def rate_and_gap(a, b):
         inside = times[(times >= a) & (times < b)]
@@ -126,7 +130,7 @@ def test_control_keeps_coming_through_the_flood(run):
 
 
 def test_the_status_accounts_for_every_goal_it_received(run):
-    last = run['bag']['status'][-1][1]
+    last = run['status'][-1].values
     n = {k: int(last[k]) for k in ('goals_received', 'goals_accepted', 'goals_refused',
                                    'goals_superseded', 'goals_waiting',
                                    'goals_refused_on_arrival')}
@@ -150,23 +154,23 @@ def test_no_goal_of_the_flood_is_left_over_a_second_after_it(run):
     assert settled, 'no status between the flood and the next goal'
     counts = {(s['goals_received'], s['goals_accepted'], s['goals_waiting']) for s in settled}
     assert len(counts) == 1 and settled[-1]['goals_waiting'] == '0', counts
-    taken = [lt for lt, v, _ in run['bag']['status']
-             if lt < t['hoist'] and v['goals_received'] == settled[-1]['goals_received']]
+    taken = [s.received for s in run['status'] if s.received < t['hoist']
+             and s.values['goals_received'] == settled[-1]['goals_received']]
     print(f'the last goal of the flood was taken {taken[0] - t["flood_end"]:+.2f} s after it')
 
 
 def test_nothing_non_finite_is_published(run):
-    bag = run['bag']
-    for topic, field_ in (('/control', 'effort'), ('/predicted_state', 'position')):
-        values = np.array([np.asarray(getattr(m, field_)) for _, _, m in bag[topic]])
-        assert np.all(np.isfinite(values)), topic
-    for _, _, plan in bag['/plan']:
-        assert all(np.all(np.isfinite(p.positions)) for p in plan.points)
+    arrays = run['arrays']
+    for topic, field_ in (('control', 'effort'), ('predicted_state', 'position')):
+        assert np.all(np.isfinite(arrays[topic].values[field_])), topic
+    for plan in arrays['plan']:
+        assert np.all(np.isfinite(plan.values['positions']))
 
 
 def test_a_restarted_plant_picks_up_the_plan_and_tracks_it(run):
     t = run['t']
-    recv, err = tracking_error(run['bag'], run['problem'])
+    tr = tracking(run['problem'], run['arrays'], reference='interpolated')
+    recv, err = tr['received'], tr['err']
     after = recv >= t['restart']
     first = recv[after][0]
     window = after & (recv < t['hoist'])
@@ -192,26 +196,27 @@ def test_a_drop_faster_than_gravity_is_refused_and_the_hoist_carried_out(run):
                      r'rope: the rope tension is not positive|rope length not positive)|'
                      r'failed at t=\S+ s: Newton did not converge)',
                      run['logs']['drop']), run['logs']['drop']
-    _, _, last = run['bag']['/predicted_state'][-1]
-    planned = run['problem'].Phi(np.asarray(last.position))
+    last = run['arrays']['predicted_state'].values['position'][-1]
+    planned = run['problem'].Phi(last)
     assert np.allclose(planned, HOIST, atol=1e-3), planned
-    _, _, y = run['bag']['/outputs'][-1]
-    recv, err = tracking_error(run['bag'], run['problem'])
+    y = run['arrays']['outputs'].values['position'][-1]
+    tr = tracking(run['problem'], run['arrays'], reference='interpolated')
+    recv, err = tr['received'], tr['err']
     late = recv >= t['drop']
     print(f'drop refused; tracking from then on: max {1e3 * err[late].max():.1f} mm, the '
-          f'payload ends at {np.round(np.asarray(y.position), 4).tolist()}')
+          f'payload ends at {np.round(y, 4).tolist()}')
     assert err[late].max() < 0.05
-    assert np.allclose(np.asarray(y.position), HOIST, atol=0.02)
+    assert np.allclose(y, HOIST, atol=0.02)
 
 
 def test_the_recorder_took_the_flood_too(run):
     """The goal commands' latched goals came first; the flood's volatile sender did not
     match the recorder's first subscription, so it subscribed again (nodes/recorder.py)."""
-    got = run['bag']['counts'].get('/desired_outputs', 0)
+    got = run['bag'].counts.get('/desired_outputs', 0)
     # what reached the feedforward, another reader of the same flood in the same run: DDS
     # keep-last drops alike for both when the machine is busy (on this 2-core machine
     # 8214 of 10003 reached the recorder in a clean run, 6414 of 9966 under load)
-    reached = int(run['bag']['status'][-1][1]['goals_received'])
+    reached = int(run['status'][-1].values['goals_received'])
     print(f'recorder: {got} desired_outputs of {run["flood"]["total"] + 3} sent; '
           f'{reached} reached the feedforward')
     assert got >= 0.8 * reached

@@ -78,7 +78,7 @@ def test_a_stop_signal_mid_stream_loses_nothing_published_before_it(domain, tmp_
     os.kill(rec.pid, signum)
     assert rec.wait(20) == 0, log.read_text()
     before = [i for i, t in sent(sent_log) if t < signalled]
-    numbers = recorded(bag, '/control')['a']
+    numbers = recorded(bag, 'control')['a']
     print(f'{signal.Signals(signum).name} at message {len(before)}: {len(numbers)} in the '
           f'bag, {len(numbers) - len(before)} of them sent after the signal')
     assert numbers == list(range(len(numbers)))     # in order, no gap, no duplicate
@@ -92,7 +92,7 @@ def test_under_sim_time_topics_are_found_while_the_clock_stands_still(domain, tm
     assert pub.wait(START + 10) == 0, (tmp_path / 'a.log').read_text()
     os.kill(rec.pid, signal.SIGINT)
     assert rec.wait(20) == 0, log.read_text()
-    assert recorded(bag, '/control')['a'] == list(range(300))
+    assert recorded(bag, 'control')['a'] == list(range(300))
 
 
 def test_a_volatile_sender_after_a_latched_one_is_recorded_and_nothing_twice(domain,
@@ -106,7 +106,7 @@ def test_a_volatile_sender_after_a_latched_one_is_recorded_and_nothing_twice(dom
     assert volatile.wait(START + 10) == 0, (tmp_path / 'volatile.log').read_text()
     os.kill(rec.pid, signal.SIGINT)
     assert rec.wait(20) == 0, log.read_text()
-    got = recorded(bag, '/control')
+    got = recorded(bag, 'control')
     assert got['volatile'] == list(range(500))
     assert got['latched'] == [0, 1, 2]
     assert 'subscribed again' in log.read_text()
@@ -127,7 +127,7 @@ def test_a_sender_joining_a_recorded_topic_is_recorded_within_seconds(domain, tm
     assert joining.wait(START + 10) == 0, (tmp_path / 'joining.log').read_text()
     os.kill(rec.pid, signal.SIGINT)
     assert rec.wait(20) == 0, log.read_text()
-    numbers = recorded(bag, '/control')['joining']
+    numbers = recorded(bag, 'control')['joining']
     times = dict(sent(sent_log))
     lost_s = (times[numbers[0]] - times[0]) / 1e9
     m = re.search(r'subscriber seen at (\d+)', (tmp_path / 'joining.log').read_text())
