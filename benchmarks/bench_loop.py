@@ -28,18 +28,11 @@ SKIP = 1.5          # a period longer than this many control periods: a skipped 
 
 
 def read_bag(path: Path, topic: str):
-    """(receive times, header stamps) of ``topic`` in the bag, s."""
-    from rosbags.highlevel import AnyReader
-    from rosbags.typesys import Stores, get_typestore
-    store = get_typestore(Stores.ROS2_JAZZY)
-    recv, stamps = [], []
-    with AnyReader([path], default_typestore=store) as reader:
-        conns = [c for c in reader.connections if c.topic == topic]
-        for conn, t, raw in reader.messages(connections=conns):
-            msg = reader.deserialize(raw, conn.msgtype)
-            recv.append(t * 1e-9)
-            stamps.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
-    return np.array(recv), np.array(stamps)
+    """(receive times, header stamps) of ``topic`` (a short name) in the bag, s."""
+    from ul_inverse.bag.loopbag import read_loop_bag, seconds
+    records = read_loop_bag(path, [topic]).records.get(topic, [])
+    return (np.array([r.received * 1e-9 for r in records]),
+            np.array([seconds(r.stamp) for r in records]))
 
 
 def jitter(times: np.ndarray, period: float) -> dict:
@@ -112,9 +105,9 @@ def main(argv) -> int:
             c = p.cpu_times()
             cpu[n] = (c.user + c.system - c0[n].user - c0[n].system) / elapsed
         loop.stop_all()
-    recv, stamps = read_bag(bag, '/control')
+    recv, stamps = read_bag(bag, 'control')
     sel = recv >= recv[0] + 2.0 if len(recv) else recv.astype(bool)   # past its start-up
-    p_recv, p_stamps = read_bag(bag, '/probe')
+    p_recv, p_stamps = read_bag(bag, 'probe')
     ff_stamps, base_stamps = jitter(stamps[sel], period), jitter(p_stamps, period)
     mem = np.array(memory)
     quarter = max(len(mem) // 4, 1)
