@@ -5,8 +5,9 @@ name: ``control``, ``outputs``, ``plan``, ``feedforward/status`` ...); a :class:
 gives them as arrays:
 
 - ``series(topic, names, fields)``: a JointState topic in the given name order, by stamp
-  (:class:`Series`); ``arrays(model)``: the loop's JointState topics so, with the statuses
-  and the goals (what the demo, ``ul_inverse.loop.tracking`` and the tests read);
+  (:class:`Series`); ``arrays(model)``: the loop's JointState topics so, with the plans,
+  the statuses and the goals (what the demo, ``ul_inverse.loop.tracking`` and the tests
+  read);
 - ``plans(topic, names)``: each JointTrajectory as arrays (:class:`Plan`);
 - ``statuses(topic)``: each DiagnosticArray's first status (:class:`Status`);
 - ``records[topic]``: the decoded messages themselves (``ul-inverse plot`` and the animation
@@ -16,9 +17,9 @@ Topics: ``/short``, else the first ``/<ns>/short`` (a namespaced loop). Messages
 from the bag's own schemas (the ROS 2 Jazzy types when a schema cannot be parsed); a message
 that does not decode is skipped with one warning a topic. Times: ``stamp``, the header stamp
 [ns] (0 without one); ``received``, the recorder's log time [ns]; ``time``, the stamp or,
-where it is zero, the receive time on the simulated clock (the bag's ``/clock``: the clock
-value last received before it, else the first), else the receive time. In seconds, a stamp
-is ``sec + nanosec * 1e-9``.
+where it is zero, the receive time on the simulated clock (the ``/clock`` value last
+received before it, else the first; a bag without ``/clock``: the receive time itself).
+In seconds, a time in ns is ``sec + nanosec * 1e-9``, the float a header stamp gives.
 """
 from __future__ import annotations
 
@@ -163,11 +164,6 @@ class LoopBag:
     topics: dict[str, str]              # short name -> the bag's topic
     counts: dict[str, int]              # the bag's topic -> messages (the summary's)
     custom: dict[str, str]              # rosbag2 metadata custom_data
-    decoders: dict[str, Decoder]
-
-    def names(self, topic: str) -> set[str]:
-        """All joint names of a JointState topic."""
-        return {str(n) for r in self.records.get(topic, ()) for n in r.msg.name}
 
     def _naming(self, topic: str, attr: str, names: Sequence[str]):
         """(record, the indices of ``names`` in its ``attr``) of the messages of ``topic``
@@ -241,7 +237,7 @@ def read_loop_bag(bag: str | os.PathLike, topics: Sequence[str] = LOOP_TOPICS,
                                    else [])
         raw: dict[str, list[tuple[int, int, Any]]] = {short: [] for short in found}
         clock: list[tuple[int, int]] = []
-        for m in reader.messages(wanted):
+        for m in (reader.messages(wanted) if wanted else ()):
             msg = decode[m.topic](m.data)
             if msg is None:
                 continue
@@ -256,4 +252,4 @@ def read_loop_bag(bag: str | os.PathLike, topics: Sequence[str] = LOOP_TOPICS,
     sim = _SimClock(clock)
     records = {short: [Record(lt, st, st or sim(lt), msg) for lt, st, msg in rows]
                for short, rows in raw.items()}
-    return LoopBag(str(bag), records, found, counts, custom, decode)
+    return LoopBag(str(bag), records, found, counts, custom)
