@@ -519,19 +519,7 @@ def test_replay_clock_publishes_the_bag_time(tmp_path, procs):
     assert ns == sorted(ns) and start <= ns[0] and ns[-1] <= end + 100_000_000
 
 
-# --- full disk ---------------------------------------------------------------------------
-
-@pytest.fixture
-def small_disk(tmp_path):
-    mount = tmp_path / 'small'
-    mount.mkdir()
-    done = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=200k', 'tmpfs', str(mount)],
-                          capture_output=True, text=True)
-    if done.returncode != 0:
-        pytest.skip(f'cannot mount a tmpfs here: {done.stderr.strip()}')
-    yield mount
-    subprocess.run(['umount', '-l', str(mount)], capture_output=True)
-
+# --- full disk (small_disk: conftest.py) -------------------------------------------------
 
 def test_a_full_disk_ends_the_recording_with_one_line_and_keeps_the_bag(tmp_path, procs,
                                                                        small_disk):

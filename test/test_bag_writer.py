@@ -214,20 +214,7 @@ def test_reading_a_bag_without_summary_names_recover(tmp_path):
         BagReader(tmp_path / 'killed.mcap')
 
 
-# --- full disk ------------------------------------------------------------------------
-
-@pytest.fixture
-def small_disk(tmp_path):
-    """A 200 KiB tmpfs (needs root; skipped where mount is not permitted)."""
-    mount = tmp_path / 'small'
-    mount.mkdir()
-    done = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=200k', 'tmpfs', str(mount)],
-                          capture_output=True, text=True)
-    if done.returncode != 0:
-        pytest.skip(f'cannot mount a tmpfs here: {done.stderr.strip()}')
-    yield mount
-    subprocess.run(['umount', '-l', str(mount)], capture_output=True)
-
+# --- full disk (small_disk: conftest.py) ------------------------------------------------
 
 def test_a_full_disk_raises_once_and_keeps_what_was_written(small_disk):
     writer = BagWriter(small_disk / 'full.mcap', options=WriterOptions(flush_messages=5))
