@@ -189,8 +189,11 @@ def test_the_path_starts_where_the_outputs_are_and_the_parts_stay_the_same(syste
 
 
 @pytest.mark.parametrize('system,links', VARIANTS)
-def test_the_numpy_outputs_are_the_models_phi(system, links):
-    pr = problem(system, links)
+def test_the_drawing_takes_the_models_phi_at_the_problems_parameters(system, links):
+    """Machine.outputs is the model's Phi with the parameters as the Problem completes
+    them (derived ones included: the ship's x_P), not the defaults."""
+    other = {('ship', None): (('L', 80.0), ('B', 11.0)), ('elastic_arm', 2): (('l', (0.7, 0.4)),)}
+    pr = problem(system, links, other.get((system, links), ()))
     machine = viz.Machine(pr.model, pr.params)
     rng = np.random.default_rng(11)
     for _ in range(5):

@@ -1,6 +1,6 @@
 """What to draw of each machine: parts in the world frame, from q and the parameters.
 
-Pure geometry (numpy only; no ROS, no matplotlib): :class:`Machine` turns a coordinate
+Geometry (numpy, and the model's Phi by CasADi; no ROS, no matplotlib): :class:`Machine` turns a coordinate
 vector q into a fixed, ordered tuple of :class:`Part` (spheres, boxes, cylinders, line
 strips, point lists) with sizes and colours. ``ul_inverse.ros.markers`` turns the parts
 into a ``visualization_msgs/MarkerArray`` (RViz, Foxglove), ``ul_inverse.app.animate`` into
@@ -30,7 +30,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from .parts import PATH, Part, line
-from .sketches import DEFAULT_BOUNDS, SKETCHES, Context, generic_sketch
+from .sketches import DEFAULT_BOUNDS, SKETCHES, Context, generic_sketch, model_phi
 
 PATH_WIDTH = 0.02           # line width of the desired path, as a share of the machine size
 
@@ -54,13 +54,13 @@ class Machine:
         self.model = model
         self.system = str(model.name)
         self.params = dict(model.parameter_values(dict(params or {}), where='viz'))
-        self.sketch = SKETCHES.get(self.system) or generic_sketch(model, self.params)
+        self.sketch = SKETCHES.get(self.system) or generic_sketch()
         if bounds is None:
             bounds = DEFAULT_BOUNDS.get(self.system, ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0)))
         b = np.asarray(bounds, dtype=float)
         if b.shape != (2, 3):
             raise ValueError(f'Machine: bounds must have shape (2, 3), got {b.shape}')
-        self.context = Context(self.params, b, float(scale))
+        self.context = Context(self.params, b, float(scale), model_phi(model, self.params))
         self._names: tuple[str, ...] | None = None
 
     @property
@@ -102,9 +102,8 @@ class Machine:
         return self.sketch.outputs(self.context, y)
 
     def outputs(self, q: Any) -> np.ndarray:
-        """The outputs Phi(q) (m,), from the formulas of doc/models.md (numpy)."""
-        return np.asarray(self.sketch.phi(self.context, np.asarray(q, dtype=float).ravel()),
-                          dtype=float)
+        """The outputs Phi(q) (m,): the model's own."""
+        return self.context.phi(np.asarray(q, dtype=float).ravel())
 
     def _path(self, q: np.ndarray, desired_path: Any) -> np.ndarray:
         if desired_path is not None:

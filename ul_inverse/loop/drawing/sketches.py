@@ -2,11 +2,13 @@
 and size (:class:`Sketch`, one per built-in system in ``SKETCHES``; a model file's system
 gets ``generic_sketch``).
 
-Where the model places something (payload, suspension point, link ends, output point P,
-CG), the part is exactly there: the formulas are those of doc/models.md, written again in
-numpy (the tests compare them with ``Problem.Phi``). Everything else (rails, mast, hull
-outline, airframe) is a sketch with sizes picked here (module constants), scaled by the
-parameters where the model has a size (link lengths, ship L and B, span and chord).
+Where the model places something, the part is exactly there: the outputs (payload, output
+point P, CG, link angles) are the model's own Phi(q) (``Context.phi``: the CasADi
+expression of ``ul_inverse.core.models``, not written again here); the points the model
+has no output for (trolley, jib, link ends: the suspension point and the joints) follow
+doc/models.md's geometry. Everything else (rails, mast, hull outline, airframe) is a
+sketch with sizes picked here (module constants), scaled by the parameters where the model
+has a size (link lengths, ship L and B, span and chord).
 """
 from __future__ import annotations
 
@@ -62,24 +64,28 @@ class Sketch:
     outputs: Callable[['Context', np.ndarray], np.ndarray]   # y (N, m) -> world (N, 3)
     view: str                                               # '3d', 'xz' or 'xy'
     size: Callable[[Mapping[str, Any]], float]              # a typical size [m]
-    phi: Callable[['Context', np.ndarray], np.ndarray]      # q (n,) -> outputs (m,)
 
 
 @dataclass(frozen=True)
 class Context:
-    """What a sketch gets besides q: parameter values, the motion's bounds, the scale."""
+    """What a sketch gets besides q: parameter values, the motion's bounds, the scale, and
+    the model's outputs Phi(q) (n,) -> (m,)."""
     p: Mapping[str, Any]
     bounds: np.ndarray          # (2, 3): min and max corner of the motion in the world
     scale: float
+    phi: Callable[[np.ndarray], np.ndarray]
+
+
+def model_phi(model: Any, params: Mapping[str, Any]) -> Callable[[np.ndarray], np.ndarray]:
+    """The model's Phi(q) at these parameter values, as a numpy function (CasADi)."""
+    import casadi as ca
+    sym, pvec = model.symbols()
+    f = ca.Function('Phi', [sym.q, pvec], [model.equations(sym).Phi])
+    pv = model.parameter_vector(params)
+    return lambda q: np.asarray(f(q, pv), dtype=float).ravel()
 
 
 # overhead crane
-
-def overhead_payload(q: np.ndarray) -> np.ndarray:
-    s1, s2, l, th1, th2 = q[:5]
-    return np.array([s1 + l * math.sin(th1) * math.cos(th2), s2 + l * math.sin(th2),
-                     -l * math.cos(th1) * math.cos(th2)])
-
 
 def _overhead(c: Context, q: np.ndarray) -> list[Part]:
     s1, s2 = float(q[0]), float(q[1])
@@ -96,7 +102,7 @@ def _overhead(c: Context, q: np.ndarray) -> list[Part]:
                      [GIRDER_SECTION, y1 - y0, GIRDER_SECTION], YELLOW))
     susp = np.array([s1, s2, 0.0])
     parts.append(box('trolley', susp + [0, 0, TROLLEY_SIZE[2] / 2], TROLLEY_SIZE, ORANGE))
-    r = overhead_payload(q)
+    r = c.phi(q)                        # the payload
     parts.append(line('rope', [susp, r], ROPE_WIDTH, ROPE))
     parts.append(sphere('payload', r, PAYLOAD_DIAMETER, PAYLOAD))
     return parts
@@ -114,14 +120,8 @@ def rotary_frame(phi: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def rotary_suspension(q: np.ndarray) -> np.ndarray:
+    """The trolley on the jib: s e_r(phi), at height 0."""
     return float(q[1]) * rotary_frame(float(q[0]))[0]
-
-
-def rotary_payload(q: np.ndarray) -> np.ndarray:
-    phi, s, l, th1, th2 = (float(x) for x in q[:5])
-    e_r, e_t, e_z = rotary_frame(phi)
-    return s * e_r + l * (math.sin(th1) * math.cos(th2) * e_r + math.sin(th2) * e_t
-                          - math.cos(th1) * math.cos(th2) * e_z)
 
 
 def _rotary(c: Context, q: np.ndarray) -> list[Part]:
@@ -140,7 +140,7 @@ def _rotary(c: Context, q: np.ndarray) -> list[Part]:
                      [0.6, 0.6, 0.6], STEEL, R))
     susp = rotary_suspension(q)
     parts.append(box('trolley', susp + [0, 0, TROLLEY_SIZE[2] / 2], TROLLEY_SIZE, ORANGE, R))
-    r = rotary_payload(q)
+    r = c.phi(q)                        # the payload
     parts.append(line('rope', [susp, r], ROPE_WIDTH, ROPE))
     parts.append(sphere('payload', r, PAYLOAD_DIAMETER, PAYLOAD))
     return parts
@@ -236,16 +236,10 @@ def _two_mass_outputs(c: Context, y: np.ndarray) -> np.ndarray:
 
 # ship: body (x forward, y starboard) -> NED (rotation psi) -> world (ENU)
 
-def ship_point(q: np.ndarray, p: Mapping[str, Any]) -> np.ndarray:
-    """The output point P in NED (x north, y east, z = 0)."""
-    x, y, psi = (float(v) for v in q[:3])
-    return np.array([x + p['x_P'] * math.cos(psi), y + p['x_P'] * math.sin(psi), 0.0])
-
-
 def _ship(c: Context, q: np.ndarray) -> list[Part]:
     p = c.p
     L, B = float(p['L']), float(p['B'])
-    P = ship_point(q, p)
+    P = np.array([*c.phi(q)[:2], 0.0])  # the output point in NED (z = 0)
     R = rot_z(float(q[2]))
     s = c.scale
 
@@ -300,22 +294,13 @@ def _aircraft_outputs(c: Context, y: np.ndarray) -> np.ndarray:
     return ned_to_world(np.asarray(y, dtype=float)[:, :3])
 
 
-def _arm_phi(c: Context, q: np.ndarray) -> np.ndarray:
-    return np.asarray(q[:len(q) // 2], dtype=float)
-
-
 SKETCHES: dict[str, Sketch] = {
-    'overhead_crane': Sketch(_overhead, _payload_outputs, '3d', lambda p: 4.0,
-                             lambda c, q: overhead_payload(q)),
-    'rotary_crane': Sketch(_rotary, _payload_outputs, '3d', lambda p: 4.0,
-                           lambda c, q: rotary_payload(q)),
-    'elastic_arm': Sketch(_arm, _arm_outputs, 'xz', _arm_size, _arm_phi),
-    'two_mass': Sketch(_two_mass, _two_mass_outputs, 'xz', lambda p: 1.0,
-                       lambda c, q: np.array([float(q[1])])),
-    'ship': Sketch(_ship, _ship_outputs, 'xy', lambda p: float(p['L']),
-                   lambda c, q: ship_point(q, c.p)[:2]),
-    'aircraft': Sketch(_aircraft, _aircraft_outputs, '3d', lambda p: float(p['b']),
-                       lambda c, q: np.asarray(q[:4], dtype=float)),
+    'overhead_crane': Sketch(_overhead, _payload_outputs, '3d', lambda p: 4.0),
+    'rotary_crane': Sketch(_rotary, _payload_outputs, '3d', lambda p: 4.0),
+    'elastic_arm': Sketch(_arm, _arm_outputs, 'xz', _arm_size),
+    'two_mass': Sketch(_two_mass, _two_mass_outputs, 'xz', lambda p: 1.0),
+    'ship': Sketch(_ship, _ship_outputs, 'xy', lambda p: float(p['L'])),
+    'aircraft': Sketch(_aircraft, _aircraft_outputs, '3d', lambda p: float(p['b'])),
 }
 # the motion's bounds when nobody gives them [m] (min corner, max corner)
 DEFAULT_BOUNDS = {
@@ -325,16 +310,8 @@ DEFAULT_BOUNDS = {
 }
 
 
-def generic_sketch(model: Any, params: Mapping[str, Any]) -> Sketch:
+def generic_sketch() -> Sketch:
     """A model file's system: its outputs' first three values (zeros past m) as a point."""
-    import casadi as ca
-    sym, pvec = model.symbols()
-    f = ca.Function('Phi', [sym.q, pvec], [model.equations(sym).Phi])
-    pv = model.parameter_vector(params)
-
-    def phi(c: Context, q: np.ndarray) -> np.ndarray:
-        return np.asarray(f(q, pv), dtype=float).ravel()
-
     def outputs(c: Context, y: np.ndarray) -> np.ndarray:
         pts = np.zeros((len(y), 3))
         k = min(3, y.shape[1])
@@ -342,6 +319,6 @@ def generic_sketch(model: Any, params: Mapping[str, Any]) -> Sketch:
         return pts
 
     def parts(c: Context, q: np.ndarray) -> list[Part]:
-        return [sphere('output', outputs(c, phi(c, q)[None])[0], 0.1, PAYLOAD)]
+        return [sphere('output', outputs(c, c.phi(q)[None])[0], 0.1, PAYLOAD)]
 
-    return Sketch(parts, outputs, '3d', lambda p: 1.0, phi)
+    return Sketch(parts, outputs, '3d', lambda p: 1.0)
