@@ -17,7 +17,9 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(
 import flat  # noqa: E402
 import flat_cranes  # noqa: E402
 from ul_inverse.core.models import get_model
-from ul_inverse.core.solver import METHODS, InverseStepper, Options, Problem, consistent_start
+from ul_inverse.core.problem import Problem
+from ul_inverse.core.start import consistent_start
+from ul_inverse.core.stepper import METHODS, InverseStepper, Options
 from ul_inverse.core.trajectory import RestToRest
 
 from baseline_fd import FiniteDifferenceEuler

@@ -16,7 +16,9 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(
                                 'test'))   # the closed forms are the tests' oracles
 import flat_cranes  # noqa: E402
 from ul_inverse.core.models import get_model
-from ul_inverse.core.solver import METHODS, Options, Problem, solve
+from ul_inverse.core.problem import Problem
+from ul_inverse.core.solver import solve
+from ul_inverse.core.stepper import METHODS, Options
 from ul_inverse.core.trajectory import RestToRest
 
 MOTION = RestToRest([0.0, 0.0, -4.0], [3.0, 2.0, -2.0], 0.0, 5.0)

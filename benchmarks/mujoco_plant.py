@@ -37,7 +37,9 @@ from bench import bench_method, machine  # noqa: E402
 from ul_inverse.core import urdf  # noqa: E402
 from ul_inverse.core.modelfile import load_model_file  # noqa: E402
 from ul_inverse.core.models import get_model  # noqa: E402
-from ul_inverse.core.solver import Options, Problem, solve  # noqa: E402
+from ul_inverse.core.problem import Problem  # noqa: E402
+from ul_inverse.core.solver import solve  # noqa: E402
+from ul_inverse.core.stepper import Options  # noqa: E402
 from ul_inverse.core.trajectory import RestToRest  # noqa: E402
 from ul_inverse.loop.gains import default_gains  # noqa: E402
 from ul_inverse.loop.mujoco_plant import MujocoSim  # noqa: E402

@@ -20,7 +20,8 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, 'test'))
 
 from sampled_support import CASES, problem  # noqa: E402
-from ul_inverse.core.solver import Options, consistent_start  # noqa: E402
+from ul_inverse.core.start import consistent_start  # noqa: E402
+from ul_inverse.core.stepper import Options  # noqa: E402
 
 RUNS = 5
 

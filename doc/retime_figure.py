@@ -21,8 +21,10 @@ import numpy as np
 
 from ul_inverse.core.limits import default_limits, margin_values
 from ul_inverse.core.models import get_model
+from ul_inverse.core.problem import Problem
 from ul_inverse.core.retime import RetimeOptions, retime
-from ul_inverse.core.solver import Options, Problem, solve
+from ul_inverse.core.solver import solve
+from ul_inverse.core.stepper import Options
 from ul_inverse.core.trajectory import RestToRest
 
 HERE = os.path.dirname(os.path.abspath(__file__))

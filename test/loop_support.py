@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from ul_inverse.core.models import get_model
-from ul_inverse.core.solver import Problem
+from ul_inverse.core.problem import Problem
 from ul_inverse.app.loop_bag import read_run, tracking
 from ul_inverse.app.loop_run import run_loop
 from ul_inverse.app.scenarios import Scenario

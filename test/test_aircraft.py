@@ -12,11 +12,14 @@ from scipy.optimize import root
 
 from helpers import fitted_order
 from ul_inverse.core.analysis import analyze_states
+from ul_inverse.core.equilibrium import steady_state
 from ul_inverse.core.files import read_params, read_trajectory
 from ul_inverse.core.model import ModelError
 from ul_inverse.core.models import get_model
-from ul_inverse.core.solver import Options, Problem, solve, steady_state
+from ul_inverse.core.problem import Problem
 from ul_inverse.core.sampled import Sampled
+from ul_inverse.core.solver import solve
+from ul_inverse.core.stepper import Options
 from ul_inverse.paths import config_dir
 
 G = 9.81

@@ -21,7 +21,7 @@ from ul_inverse.core.analysis import (analyze_states, check_rank_condition,
                                       degenerating_coordinates, generic_structure, pointwise,
                                       rank_condition_message)
 from ul_inverse.core.modelfile import load_model_file
-from ul_inverse.core.solver import Problem
+from ul_inverse.core.problem import Problem
 
 CLI = os.path.join(VENV_BIN, 'ul-inverse')
 MODELS = os.path.join(ROOT, 'config', 'models')

@@ -13,7 +13,9 @@ from ul_inverse.bag import BagWriter, Topic
 from ul_inverse.bag.cdr import encode_joint_state
 from ul_inverse.bag.results import write_result_mcap
 from ul_inverse.core.models import get_model
-from ul_inverse.core.solver import Options, Problem, solve
+from ul_inverse.core.problem import Problem
+from ul_inverse.core.solver import solve
+from ul_inverse.core.stepper import Options
 from ul_inverse.core.trajectory import RestToRest
 
 T0 = 1_700_000_000_000_000_000

@@ -17,9 +17,11 @@ import crane_energies
 import flat_cranes
 from ul_inverse.core.analysis import analyze_states
 from ul_inverse.core.models import get_model
+from ul_inverse.core.problem import Problem
 from ul_inverse.core.projection import solve_projection
-from ul_inverse.core.solver import Options, Problem, solve
 from ul_inverse.core.sampled import Sampled
+from ul_inverse.core.solver import solve
+from ul_inverse.core.stepper import Options
 from ul_inverse.core.trajectory import Hold, Piecewise, RestToRest
 
 G = 9.81

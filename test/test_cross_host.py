@@ -30,7 +30,7 @@ import pytest
 
 from cross_host_support import Hosts, remove_stale, tracking_against_plans, why_not
 from ul_inverse.core.models import get_model
-from ul_inverse.core.solver import Problem
+from ul_inverse.core.problem import Problem
 from ul_inverse.app.loop_bag import read_run, tracking
 from ul_inverse.app.loop_run import run_loop
 from ul_inverse.app.scenarios import scenario

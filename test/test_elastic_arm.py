@@ -8,7 +8,9 @@ from helpers import Sinusoid, derivs, fitted_order, rel_max_error
 import flat
 from ul_inverse.core.analysis import analyze_states
 from ul_inverse.core.models import get_model
-from ul_inverse.core.solver import Options, Problem, solve
+from ul_inverse.core.problem import Problem
+from ul_inverse.core.solver import solve
+from ul_inverse.core.stepper import Options
 from ul_inverse.core.trajectory import RestToRest
 
 ONE = dict(I=1.0, MgL=10.0, J=1.0, K=100.0)

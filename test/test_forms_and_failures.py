@@ -5,8 +5,10 @@ import pytest
 import flat
 from helpers import Sinusoid, cubic_output_model
 from ul_inverse.core.models import get_model
+from ul_inverse.core.problem import Problem
 from ul_inverse.core.projection import choose_partition, solve_projection
-from ul_inverse.core.solver import Options, Problem, solve
+from ul_inverse.core.solver import solve
+from ul_inverse.core.stepper import Options
 from ul_inverse.core.trajectory import RestToRest
 
 CASES = {

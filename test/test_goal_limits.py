@@ -8,7 +8,7 @@ import yaml
 
 from ul_inverse.core.limits import limits_path
 from ul_inverse.core.models import get_model
-from ul_inverse.core.solver import Problem
+from ul_inverse.core.problem import Problem
 from ul_inverse.core.trajectory import RestToRest
 from ul_inverse.loop.goal_limits import node_limits
 from ul_inverse.loop.goals import Goal, GoalError

@@ -6,7 +6,9 @@ from helpers import Sinusoid, derivs, fitted_order
 from test_cranes import MOTIONS as CRANE_MOTIONS, ORACLE, problem as crane_problem
 import flat
 from ul_inverse.core.models import get_model
-from ul_inverse.core.solver import DEFAULT_METHOD, Options, Problem, solve
+from ul_inverse.core.problem import Problem
+from ul_inverse.core.solver import solve
+from ul_inverse.core.stepper import DEFAULT_METHOD, Options
 from ul_inverse.core.trajectory import RestToRest
 
 # step sizes per method: in the asymptotic range and above the rounding floor of u,

@@ -12,7 +12,10 @@ from ul_inverse.app import cli
 from ul_inverse.core import files, kernel
 from ul_inverse.core.files import read_trajectory, result_csv_header, write_result_csv
 from ul_inverse.core.models import get_model
-from ul_inverse.core.solver import InverseStepper, Options, Problem, consistent_start, solve
+from ul_inverse.core.problem import Problem
+from ul_inverse.core.solver import solve
+from ul_inverse.core.start import consistent_start
+from ul_inverse.core.stepper import InverseStepper, Options
 from ul_inverse.core.trajectory import Hold, Piecewise, RestToRest
 from ul_inverse.paths import example_trajectory
 

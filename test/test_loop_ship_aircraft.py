@@ -15,7 +15,7 @@ import pytest
 from ul_inverse.core.analysis import can_rest
 from ul_inverse.core.files import read_trajectory
 from ul_inverse.core.models import get_model
-from ul_inverse.core.solver import Problem
+from ul_inverse.core.problem import Problem
 from ul_inverse.app.loop_bag import tracking
 from ul_inverse.app.scenarios import scenario
 from ul_inverse.loop.goals import Goal, GoalError

@@ -11,7 +11,9 @@ from helpers import Sinusoid, fitted_order
 from ul_inverse.core.model import ModelError
 from ul_inverse.core.modelfile import load_model_file
 from ul_inverse.core.models import get_model
-from ul_inverse.core.solver import Options, Problem, solve
+from ul_inverse.core.problem import Problem
+from ul_inverse.core.solver import solve
+from ul_inverse.core.stepper import Options
 from ul_inverse.core.trajectory import RestToRest
 
 MODELS = os.path.join(ROOT, 'config', 'models')

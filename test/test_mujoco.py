@@ -16,8 +16,10 @@ from scipy.interpolate import CubicSpline
 
 import mujoco_models
 from ul_inverse.core.models import get_model
+from ul_inverse.core.problem import Problem
 from ul_inverse.core.sampled import Sampled
-from ul_inverse.core.solver import Options, Problem, solve
+from ul_inverse.core.solver import solve
+from ul_inverse.core.stepper import Options
 from ul_inverse.core.trajectory import RestToRest
 
 mujoco = pytest.importorskip('mujoco')

@@ -12,7 +12,9 @@ import mujoco_models
 from conftest import ROOT, VENV_BIN
 from ul_inverse.core.modelfile import load_model_file
 from ul_inverse.core.models import get_model
-from ul_inverse.core.solver import Options, Problem, solve
+from ul_inverse.core.problem import Problem
+from ul_inverse.core.solver import solve
+from ul_inverse.core.stepper import Options
 from ul_inverse.core.trajectory import RestToRest
 from ul_inverse.loop.gains import default_gains
 from ul_inverse.loop.mujoco_plant import EngineError, MujocoSim, engine_model

@@ -9,8 +9,11 @@ import sys
 import numpy as np
 import pytest
 
+from ul_inverse.core.equilibrium import steady_state
 from ul_inverse.core.models import get_model
-from ul_inverse.core.solver import Options, Problem, solve, steady_state
+from ul_inverse.core.problem import Problem
+from ul_inverse.core.solver import solve
+from ul_inverse.core.stepper import Options
 from ul_inverse.core.trajectory import JOIN_ORDER, derivatives_at
 from ul_inverse.loop.processes import ros_args, ros_value
 from ul_inverse.loop.goals import Goal, GoalError, check_goal

@@ -6,7 +6,7 @@ import pytest
 
 from ul_inverse.core.limits import Limits
 from ul_inverse.core.models import get_model
-from ul_inverse.core.solver import Problem
+from ul_inverse.core.problem import Problem
 from ul_inverse.loop.gains import default_gains
 from ul_inverse.loop.planner import default_rest, start_motion
 from ul_inverse.loop.simulation import PlantSim, initial_state

@@ -22,7 +22,7 @@ import pytest
 from reliability_support import (MALFORMED, read_loop_bag, start_helper, tracking_error,
                                  wait_for_text)
 from ul_inverse.core.models import get_model
-from ul_inverse.core.solver import Problem
+from ul_inverse.core.problem import Problem
 from ul_inverse.loop.processes import Loop, ros_args
 
 pytestmark = pytest.mark.ros

@@ -16,7 +16,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from ul_inverse.core.models import get_model
-from ul_inverse.core.solver import Problem
+from ul_inverse.core.problem import Problem
 from ul_inverse.loop.goals import MAX_GOAL_VALUE, GoalError
 from ul_inverse.loop.planner import Planner, PlannerConfig
 

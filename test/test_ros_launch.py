@@ -8,7 +8,7 @@ import pytest
 from ul_inverse.app.loop_bag import read_run, tracking
 from ul_inverse.app.scenarios import TRACK_FROM, scenario
 from ul_inverse.core.models import get_model
-from ul_inverse.core.solver import Problem
+from ul_inverse.core.problem import Problem
 from ul_inverse.loop.processes import Loop
 
 from ros2_tools import (ROS2, colcon_workspace, installed_env, require_ros2, ros2, start,

@@ -9,10 +9,13 @@ import pytest
 import yaml
 
 from sampled_support import CASES, Climb, LaneChange, errors, problem
-from ul_inverse.core.models import get_model
+from ul_inverse.core.equilibrium import steady_state
 from ul_inverse.core.modelfile import load_model_file
+from ul_inverse.core.models import get_model
+from ul_inverse.core.problem import Problem
 from ul_inverse.core.sampled import Sampled
-from ul_inverse.core.solver import Options, Problem, solve, steady_state
+from ul_inverse.core.solver import solve
+from ul_inverse.core.stepper import Options
 from ul_inverse.core.trajectory import RestToRest
 from ul_inverse.loop.goals import Goal
 from ul_inverse.loop.planner import Planner, PlannerConfig

@@ -13,7 +13,9 @@ from sampled_support import Climb, LaneChange, sampled
 from test_aircraft import airframe
 from test_ship import ship_rhs
 from ul_inverse.core.models import get_model
-from ul_inverse.core.solver import Options, Problem, solve
+from ul_inverse.core.problem import Problem
+from ul_inverse.core.solver import solve
+from ul_inverse.core.stepper import Options
 
 SPACINGS = (1e-3, 20e-3)
 DTS = (5e-3, 10e-3, 20e-3)

@@ -13,7 +13,9 @@ import flat
 import flat_cranes
 from ul_inverse.core.files import read_trajectory
 from ul_inverse.core.models import get_model
-from ul_inverse.core.solver import Options, Problem, solve
+from ul_inverse.core.problem import Problem
+from ul_inverse.core.solver import solve
+from ul_inverse.core.stepper import Options
 from ul_inverse.paths import config_dir
 
 TWO_MASS = dict(m1=1.0, m2=1.0, k=100.0, d=0.5)

@@ -30,7 +30,9 @@ import flat
 import ship_inverse
 from ul_inverse.core.files import read_trajectory
 from ul_inverse.core.models import get_model
-from ul_inverse.core.solver import Options, Problem, solve
+from ul_inverse.core.problem import Problem
+from ul_inverse.core.solver import solve
+from ul_inverse.core.stepper import Options
 from ul_inverse.paths import config_dir
 
 SPACING = {'elastic_arm_example': 0.05, 'ship_example': 1.0, 'ship_turn': 1.0,

@@ -5,7 +5,9 @@ import pytest
 from helpers import Sinusoid, derivs, fitted_order, rel_max_error
 import flat
 from ul_inverse.core.models import get_model
-from ul_inverse.core.solver import Options, Problem, solve
+from ul_inverse.core.problem import Problem
+from ul_inverse.core.solver import solve
+from ul_inverse.core.stepper import Options
 from ul_inverse.core.trajectory import RestToRest
 
 DEFAULTS = dict(m1=1.0, m2=1.0, k=100.0, d=0.5)

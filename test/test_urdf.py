@@ -16,7 +16,9 @@ from ul_inverse.core.files import InputError
 from ul_inverse.core.model import ModelError
 from ul_inverse.core.modelfile import load_model_file
 from ul_inverse.core.models import get_model
-from ul_inverse.core.solver import Options, Problem, solve
+from ul_inverse.core.problem import Problem
+from ul_inverse.core.solver import solve
+from ul_inverse.core.stepper import Options
 from ul_inverse.core.trajectory import RestToRest
 from ul_inverse.loop.mujoco_plant import mujoco_of
 

@@ -12,7 +12,7 @@ import pytest
 from ul_inverse.loop import drawing as viz
 from ul_inverse.loop.drawing import parts as viz_parts, sketches as viz_sketches
 from ul_inverse.core.models import get_model
-from ul_inverse.core.solver import Problem
+from ul_inverse.core.problem import Problem
 
 TOL = 1e-9
 VARIANTS = (('two_mass', None), ('elastic_arm', 1), ('elastic_arm', 2),

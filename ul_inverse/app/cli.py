@@ -25,7 +25,7 @@ def load_problem(system: str, params_file: str | None, *, compiled: bool | None 
     """Model and Problem for SYSTEM with the overrides of a parameter file."""
     from ..core.files import read_params
     from ..core.models import get_model
-    from ..core.solver import Problem
+    from ..core.problem import Problem
     from ..loop.settings import node_setting_names
     overrides: dict[str, Any] = read_params(params_file) if params_file else {}
     node_settings = node_setting_names()
@@ -103,7 +103,8 @@ def read_plain_csv_trajectory(path: str, output_names: Sequence[str]):
 
 def cmd_analyze(args) -> int:
     from ..core.analysis import analyze_states, rank_condition_message
-    from ..core.solver import Options, solve
+    from ..core.stepper import Options
+    from ..core.solver import solve
     from ..paths import example_name, example_trajectory
     model, problem = load_problem(args.system, args.params)
     example = example_trajectory(example_name(model))
@@ -145,7 +146,7 @@ def _rest_to_analyze(model, problem):
     method's class."""
     import numpy as np
     from ..core.analysis import fmt
-    from ..core.solver import steady_state
+    from ..core.equilibrium import steady_state
     m = model.m
     if model.rest_outputs is not None:
         y0 = np.asarray(model.rest_outputs, dtype=float)
@@ -172,7 +173,8 @@ def _rest_to_analyze(model, problem):
 
 
 def cmd_solve(args) -> int:
-    from ..core.solver import Options, solve
+    from ..core.stepper import Options
+    from ..core.solver import solve
     model, problem = load_problem(args.system, args.params)
     if args.retime:             # the fastest timing of the path within the limits
         from ..core.retime import PathInfeasible
@@ -259,7 +261,7 @@ DELEGATED = {
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from ..core.solver import DEFAULT_METHOD, METHODS
+    from ..core.stepper import DEFAULT_METHOD, METHODS
     parser = argparse.ArgumentParser(prog=PROG, description='Inverse dynamics of underactuated '
                                      'systems in partly specified motion (servo-constraints).')
     sub = parser.add_subparsers(dest='command', metavar='COMMAND')
@@ -311,7 +313,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Exception as exc:    # every user-facing failure is one line
         from ..core.files import InputError
         from ..core.model import ModelError
-        from ..core.solver import SolveError
+        from ..core.stepper import SolveError
         from ..bag.errors import BagError
         if isinstance(exc, (InputError, ModelError, SolveError, BagError)):
             print(f'{PROG}: {exc}', file=sys.stderr)

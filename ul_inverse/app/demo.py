@@ -34,7 +34,7 @@ FALLBACK_SYSTEM = 'two_mass'
 def main(argv: Sequence[str] | None = None) -> int:
     from .cli import CliError
     from ..core.models import get_model
-    from ..core.solver import Problem
+    from ..core.problem import Problem
     from ..loop.processes import LoopError
     from ..paths import bags_dir
     args = _parse(argv)

@@ -356,7 +356,7 @@ def rest_equilibrium(problem, y) -> tuple[np.ndarray, np.ndarray] | None:
     REST_ACCEL_TOL), with every feasibility margin > 0. Generic: the Navion comes out as
     unable to rest (the only equilibrium the solve finds hovers on its thrust, pitched up
     90 degrees, beyond its Euler-angle margin), the ship and the mechanical systems can."""
-    from .solver import steady_state
+    from .equilibrium import steady_state
     y = np.asarray(y, dtype=float)
     n, m = problem.model.n, problem.model.m
     try:
@@ -384,7 +384,7 @@ def check_rank_condition(problem, y0, yd=None) -> str | None:
     """Condition (3.3) at the steady state for the outputs y0 (moving at yd), before any
     solve: the static equilibrium at rest, the steady motion otherwise (an aircraft). A
     structure outside the class gets rank_condition_message (None: in the class)."""
-    from .solver import steady_state
+    from .equilibrium import steady_state
     yd = np.zeros(problem.model.m) if yd is None else np.asarray(yd, float)
     y0 = np.asarray(y0, float)
     outs = ', '.join(f'{o} = {fmt(x)}' for o, x in zip(problem.model.output_names, y0))

@@ -15,8 +15,10 @@ import numpy as np
 from scipy.linalg import qr
 
 from .kernel import BDF_ALPHA, STATUS_TEXT
-from .solver import (METHODS, Counters, Options, Problem, Result, SolveError, _result,
-                     consistent_start)
+from .problem import Problem
+from .solver import Result, _result
+from .start import consistent_start
+from .stepper import METHODS, Counters, Options, SolveError
 from .trajectory import Trajectory
 
 COND_REPARTITION = 1e4   # choose W again when its condition number exceeds this

@@ -45,9 +45,12 @@ from typing import Sequence
 
 import numpy as np
 
+from .equilibrium import steady_state
 from .files import InputError, TrajectoryData
 from .limits import Constraint, Evaluation, Limits, evaluate
-from .solver import Options, Problem, Result, solve, steady_state
+from .problem import Problem
+from .solver import Result, solve
+from .stepper import Options
 from .timelaw import Retimed, TimeLaw
 from .trajectory import RestToRest, Trajectory
 

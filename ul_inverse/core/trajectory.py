@@ -185,7 +185,7 @@ class Piecewise:
 
     def rests(self) -> list[tuple[float, float]]:
         """Where the sequence is at rest to the 4th derivative, as intervals [t_a, t_b] (see
-        ``solver.restarts``): the Hold pieces whose neighbours join them at rest, and the
+        ``start.restarts``): the Hold pieces whose neighbours join them at rest, and the
         rests of the other pieces within their spans (the last piece's, if it ends at rest,
         until +inf: its end is held)."""
         out = []

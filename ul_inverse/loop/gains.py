@@ -22,7 +22,7 @@ from typing import Mapping, Sequence
 import numpy as np
 import yaml
 
-from ..core.solver import Problem
+from ..core.problem import Problem
 from ..paths import example_name
 
 AUTO_OMEGA = 2 * math.pi * 0.5     # rad/s, closed-loop bandwidth of the automatic gains

@@ -25,9 +25,9 @@ import casadi as ca
 import numpy as np
 
 from ..core import urdf
-from ..core.model import ModelError
-from ..core.solver import Problem
 from ..core.limits import Limits
+from ..core.model import ModelError
+from ..core.problem import Problem
 from .gains import Gains
 from .settings import ENGINES
 from .simulation import input_bounds

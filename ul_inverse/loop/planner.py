@@ -35,10 +35,11 @@ import numpy as np
 
 from ..core.analysis import can_rest
 from ..core.kernel import PREDICTOR_DEPTH, STATUS_MARGIN, STATUS_OK
-from ..core.solver import (METHODS, InverseStepper, Options, Problem, State,
-                           consistent_start, restart_state, restarts)
-from ..core.trajectory import JOIN_ORDER, Hold, Join, OnGrid, Piecewise, Steady, derivatives_at
 from ..core.limits import Limits
+from ..core.problem import Problem
+from ..core.start import consistent_start, restart_state, restarts
+from ..core.stepper import METHODS, InverseStepper, Options, State
+from ..core.trajectory import JOIN_ORDER, Hold, Join, OnGrid, Piecewise, Steady, derivatives_at
 from .goals import GoalError
 from .settings import FEEDFORWARD, defaults
 from .splice import (MATCH_TOL, SETTLE, TRANSITION_ACCEL, TRANSITION_TRIES, GoalReport,
@@ -139,7 +140,7 @@ class WindowReport:
 
 @dataclass
 class PlannerCounts:
-    """Windows and goals so far (the solver's own counts are ``solver.Counters``)."""
+    """Windows and goals so far (the solver's own counts are ``stepper.Counters``)."""
     windows: int = 0
     failed_windows: int = 0
     goals_accepted: int = 0

@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Sequence
 
-from ..core.solver import DEFAULT_METHOD, METHODS
+from ..core.stepper import DEFAULT_METHOD, METHODS
 from .goalqueue import MIN_INTERVAL
 
 ENGINES = ('model', 'mujoco')   # the plant's simulators: loop/simulation.py, loop/mujoco_plant.py

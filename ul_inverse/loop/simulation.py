@@ -17,8 +17,9 @@ from typing import Sequence
 import casadi as ca
 import numpy as np
 
+from ..core.equilibrium import steady_state
 from ..core.limits import Limits
-from ..core.solver import Problem, steady_state
+from ..core.problem import Problem
 from .gains import Gains
 from .plant_step import compiled_step
 

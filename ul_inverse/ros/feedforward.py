@@ -36,7 +36,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from ..core.analysis import pointwise, realization
-from ..core.solver import Problem
+from ..core.problem import Problem
 from ..loop.goalqueue import GoalQueue, QueueFull, Waiting
 from ..loop.latency import MessageLatency
 from ..loop.goal_limits import node_limits, with_reserve

@@ -33,7 +33,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from ..core.solver import Problem
+from ..core.problem import Problem
 from ..loop.goal_limits import node_limits
 from ..loop.latency import LatencyStats, MessageLatency
 from ..loop.planner import default_rest, start_motion
