@@ -19,13 +19,13 @@ import numpy as np
 import pytest
 import yaml
 
-from ul_inverse.core.files import InputError, read_trajectory
+from ul_inverse.core.files import InputError, read_trajectory, write_trajectory_csv
 from ul_inverse.core.limits import (clip_inputs, clip_rates, default_limits,
                                     limits_from_mapping, limits_from_parameters, load_limits)
 from ul_inverse.core.models import SYSTEMS, get_model
 from ul_inverse.core.problem import Problem
-from ul_inverse.core.retime import (PathInfeasible, RetimeOptions, TimeLaw, Retimed,
-                                    retime, retime_data, retime_goal, write_trajectory_csv)
+from ul_inverse.core.retime import (PathInfeasible, RetimeOptions, Retimed, TimeLaw, retime,
+                                    retime_data, retime_goal)
 from ul_inverse.core.sampled import Sampled
 from ul_inverse.core.solver import solve
 from ul_inverse.core.stepper import Options

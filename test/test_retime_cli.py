@@ -12,7 +12,7 @@ from ul_inverse.core.files import read_trajectory
 from ul_inverse.core.limits import default_limits, evaluate
 from ul_inverse.core.models import get_model
 from ul_inverse.core.problem import Problem
-from ul_inverse.core.retime import margin_reference
+from ul_inverse.core.quasistatic import margin_reference
 from ul_inverse.core.solver import solve
 from ul_inverse.core.stepper import Options
 from ul_inverse.core.trajectory import RestToRest

@@ -15,10 +15,9 @@ from __future__ import annotations
 import sys
 from typing import Any
 
-from ..core.files import read_trajectory
+from ..core.files import read_trajectory, write_trajectory_csv
 from ..core.limits import Limits, default_limits, load_limits
-from ..core.retime import (PathInfeasible, RetimeOptions, Retiming, retime_data,
-                           write_trajectory_csv)
+from ..core.retime import PathInfeasible, RetimeOptions, Retiming, retime_data
 
 PROG = 'ul-inverse'
 

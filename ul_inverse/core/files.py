@@ -1,4 +1,5 @@
-"""Files users hand us: trajectories (CSV/YAML), parameter files (YAML), result CSV.
+"""Files users hand us: trajectories (CSV/YAML), parameter files (YAML); files we write:
+result CSV, trajectory CSV (the samples of a retimed motion).
 
 Every problem with a file raises ``InputError`` with one line that names the file and,
 where it applies, the row and the column (rows counted as in a text editor: the header is
@@ -10,6 +11,7 @@ import csv
 import io
 import math
 import os
+import sys
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
@@ -17,6 +19,7 @@ import numpy as np
 import yaml
 
 from .sampled import Sampled
+from .trajectory import Trajectory
 
 MAX_FILE_BYTES = 256 * 1024 * 1024
 
@@ -254,4 +257,50 @@ def write_result_csv(path: str, t, q, v, u, names_q, names_v, names_u, *,
         csv.writer(f).writerow(result_csv_header(names_q, names_v, names_u))
         for block in result_csv_rows(data):
             f.write(block)
+    os.replace(tmp, path)
+
+
+def sample(traj: Trajectory, spacing: float, orders: int,
+           names: Sequence[str]) -> TrajectoryData:
+    """Samples of ``traj`` every ``spacing`` from its start, its end included."""
+    if not spacing > 0:
+        raise InputError(f'spacing must be a positive number of seconds, got {spacing!r}')
+    count = int(math.floor((traj.t_end - traj.t0) / spacing + 1e-9))
+    t = traj.t0 + spacing * np.arange(count + 1)
+    if traj.t_end - t[-1] > 1e-9 * spacing:
+        t = np.append(t, traj.t_end)
+    cols = [traj.derivative(t, k) for k in range(orders)]
+    return TrajectoryData(t=t, y=cols[0], yd=cols[1] if orders > 1 else None,
+                          ydd=cols[2] if orders > 2 else None, names=tuple(names))
+
+
+def trajectory_table(data: TrajectoryData) -> tuple[list[str], np.ndarray]:
+    """(header, rows) of samples as a trajectory file: t, the outputs, then _dot and _ddot
+    where present."""
+    names = list(data.names)
+    header = ['t'] + names
+    cols = [data.t[:, None], data.y]
+    if data.yd is not None:
+        header += [f'{n}_dot' for n in names]
+        cols.append(data.yd)
+    if data.ydd is not None:
+        header += [f'{n}_ddot' for n in names]
+        cols.append(data.ydd)
+    return header, np.hstack(cols)
+
+
+def write_trajectory_csv(path: str | None, data: TrajectoryData) -> None:
+    """The samples as a trajectory file at ``path`` (written whole, then renamed), or on
+    stdout (None), every value at full precision."""
+    header, table = trajectory_table(data)
+    if path is None:
+        w = csv.writer(sys.stdout)
+        w.writerow(header)
+        w.writerows([repr(float(x)) for x in row] for row in table)
+        return
+    tmp = path + '.part'
+    with open(tmp, 'w', newline='') as f:
+        w = csv.writer(f)
+        w.writerow(header)
+        w.writerows([repr(float(x)) for x in row] for row in table)
     os.replace(tmp, path)

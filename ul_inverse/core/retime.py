@@ -9,9 +9,9 @@ continuous). Since u depends on the 4th derivative the constraints are not TOPP'
 second-order ones, so every candidate law is *solved* and checked on the solution
 (``limits.evaluate``):
 
-1. The quasi-static check: along the path (``STATIC_POINTS`` points) the state of infinitely
-   slow motion (rest; for a vehicle, steady motion at the path's velocity) must satisfy
-   every limit. If it does not (a payload above the rails, a trolley through the mast, a
+1. The quasi-static check (``quasistatic``): along the path (``STATIC_POINTS`` points)
+   the state of infinitely slow motion (rest; for a vehicle, steady motion at the path's
+   velocity) must satisfy every limit. If it does not (a payload above the rails, a trolley through the mast, a
    torque beyond the limit even at rest, a speed the thrust cannot hold), no timing helps:
    ``PathInfeasible`` with that reason (checked only once the given timing failed).
 2. The given timing: solved and checked; within its limits it is returned unchanged.
@@ -38,17 +38,15 @@ state). Other outputs (an aircraft's altitude and bank) are retimed as positions
 """
 from __future__ import annotations
 
-import math
-import os
 from dataclasses import dataclass, replace
 from typing import Sequence
 
 import numpy as np
 
-from .equilibrium import steady_state
-from .files import InputError, TrajectoryData
+from .files import TrajectoryData, sample
 from .limits import Constraint, Evaluation, Limits, evaluate
 from .problem import Problem
+from .quasistatic import StaticProfile, rate_mask, static_profile, static_violation
 from .solver import Result, solve
 from .stepper import Options
 from .timelaw import Retimed, TimeLaw
@@ -59,8 +57,6 @@ UNIFORM_RTOL = 0.01     # bisection of the uniform factor stops at this relative
 NODE_RTOL = 0.03        # bisection of a node's factor stops at this relative width
 NODES = 6               # control values of the non-uniform law
 SWEEPS = 1              # passes over the nodes (each costs about NODES x 6 solves)
-STATIC_POINTS = 41      # points of the quasi-static check along the path
-STATIC_RESERVE = 0.005  # the quasi-static state must keep this share of each limit's scale
 SEARCH_TIGHTEN = 2e-3   # share of each limit's scale the search keeps in reserve for the
                         # interpolation of the written samples (within 2e-6 of the peak of u)
 BACKOFF = 0.02          # slow the law by this share when its written samples miss a limit
@@ -71,7 +67,6 @@ GOAL_SHORTEST = 0.05    # s, the shortest goal move tried
 ACTIVITY_SHARE = 1e-3   # the path "accelerates" where a derivative 2..4 exceeds this share
 ACTIVITY_POINTS = 2001  # of its peak, looked at on this many points
 ACTIVITY_ROOM = 0.5     # the law's nodes span that part widened by this share each side
-
 
 
 class PathInfeasible(ValueError):
@@ -90,72 +85,6 @@ class RetimeOptions:
     max_factor: float = MAX_FACTOR
 
 
-# --- the quasi-static profile ------------------------------------------------------------
-
-@dataclass(frozen=True)
-class StaticProfile:
-    """The state of infinitely slow motion along the path: rest, or for the rate outputs
-    steady motion at the path's velocity. Rows at the path times ``s``."""
-    s: np.ndarray
-    q: np.ndarray
-    u: np.ndarray
-    margins: np.ndarray
-    moving: bool
-
-    def margins_at(self, s: np.ndarray) -> np.ndarray:
-        s = np.atleast_1d(np.asarray(s, dtype=float))
-        return np.column_stack([np.interp(s, self.s, self.margins[:, j])
-                                for j in range(self.margins.shape[1])]) \
-            if self.margins.shape[1] else np.zeros((len(s), 0))
-
-
-def static_profile(problem: Problem, path: Trajectory, rate: np.ndarray,
-                   points: int = STATIC_POINTS) -> StaticProfile:
-    """Rest (or steady motion) along the path, each point continued from the last."""
-    s = np.linspace(path.t0, path.t_end, points)
-    y, yd = path.derivative(s, 0), path.derivative(s, 1) * rate[None, :]
-    n, m = problem.model.n, problem.model.m
-    Q, U, G = np.zeros((points, n)), np.zeros((points, m)), []
-    guess = None
-    for i in range(points):
-        direction = yd[i] if np.any(yd[i]) else None
-        q, v, u = steady_state(problem, y[i], yd[i], guess_q=guess, direction=direction)
-        a = problem.accel(q, v, u)
-        G.append(problem.margins(q, v, u, a) if problem.sym.margins else np.zeros(0))
-        Q[i], U[i], guess = q, u, q
-    return StaticProfile(s, Q, U, np.array(G).reshape(points, -1), bool(rate.any()))
-
-
-def margin_reference(problem: Problem, path: Trajectory, limits: Limits):
-    """t -> (N, margins): the margins' quasi-static values along ``path`` at its times t,
-    what ``limits.evaluate(..., static=...)`` needs for the ``fraction`` bounds."""
-    profile = static_profile(problem, path, rate_mask(problem, limits))
-    return profile.margins_at
-
-
-def static_violation(problem: Problem, profile: StaticProfile, limits: Limits) -> str | None:
-    """Why the quasi-static motion along the path breaks a limit, or None."""
-    model = problem.model
-    state = 'the steady motion' if profile.moving else 'the rest'
-    for i, s in enumerate(profile.s):
-        for name, (lo, hi) in limits.inputs.items():
-            u = profile.u[i, model.u_names.index(name)]
-            reserve = STATIC_RESERVE * (hi - lo)
-            if not lo + reserve <= u <= hi - reserve:
-                return (f'input {name} must be {u:.5g} to hold {state} at t = {s:.4g} s of '
-                        f'the path, outside its limits [{lo:g}, {hi:g}]')
-        for j, mg in enumerate(problem.sym.margins):
-            g = profile.margins[i, j]
-            spec = limits.margins.get(mg.name)
-            bound = max(spec.minimum, spec.fraction * g) if spec else 0.0
-            if g <= 0:
-                return (f'{mg.meaning} ({mg.name} = {g:.4g} in {state} at t = {s:.4g} s '
-                        f'of the path)')
-            if g - bound < STATIC_RESERVE * max(abs(g), abs(bound)):
-                return (f'{mg.name} = {g:.4g} in {state} at t = {s:.4g} s of the path, '
-                        f'below the {bound:.4g} that {limits.where} requires (the margin '
-                        f'against: {mg.meaning})')
-    return None
 
 
 def activity(path: Trajectory, points: int = ACTIVITY_POINTS) -> tuple[float, float]:
@@ -305,10 +234,6 @@ class Retiming:
 
 # --- the entry points ---------------------------------------------------------------------
 
-def rate_mask(problem: Problem, limits: Limits) -> np.ndarray:
-    names = problem.model.output_names
-    return np.array([n in limits.rate_outputs for n in names], dtype=bool)
-
 
 def retime(problem: Problem, path: Trajectory, limits: Limits,
            options: RetimeOptions | None = None) -> Retiming:
@@ -381,19 +306,6 @@ def _orders(path: Trajectory, options: RetimeOptions) -> int:
     return int(getattr(path, 'given', 3))
 
 
-def sample(traj: Trajectory, spacing: float, orders: int,
-           names: Sequence[str]) -> TrajectoryData:
-    """Samples of ``traj`` every ``spacing`` from its start, its end included."""
-    if not spacing > 0:
-        raise InputError(f'spacing must be a positive number of seconds, got {spacing!r}')
-    count = int(math.floor((traj.t_end - traj.t0) / spacing + 1e-9))
-    t = traj.t0 + spacing * np.arange(count + 1)
-    if traj.t_end - t[-1] > 1e-9 * spacing:
-        t = np.append(t, traj.t_end)
-    cols = [traj.derivative(t, k) for k in range(orders)]
-    return TrajectoryData(t=t, y=cols[0], yd=cols[1] if orders > 1 else None,
-                          ydd=cols[2] if orders > 2 else None, names=tuple(names))
-
 
 def retime_data(problem: Problem, data: TrajectoryData, limits: Limits,
                 options: RetimeOptions | None = None) -> tuple[TrajectoryData, Retiming]:
@@ -412,37 +324,3 @@ def retime_goal(problem: Problem, y0: Sequence[float], y1: Sequence[float], limi
             return out
         T /= 2
     return retime(problem, RestToRest(y0, y1, t0, T), limits, options)
-
-
-def trajectory_table(data: TrajectoryData) -> tuple[list[str], np.ndarray]:
-    """(header, rows) of samples as a trajectory file: t, the outputs, then _dot and _ddot
-    where present."""
-    names = list(data.names)
-    header = ['t'] + names
-    cols = [data.t[:, None], data.y]
-    if data.yd is not None:
-        header += [f'{n}_dot' for n in names]
-        cols.append(data.yd)
-    if data.ydd is not None:
-        header += [f'{n}_ddot' for n in names]
-        cols.append(data.ydd)
-    return header, np.hstack(cols)
-
-
-def write_trajectory_csv(path: str | None, data: TrajectoryData) -> None:
-    """The samples as a trajectory file at ``path`` (written whole, then renamed), or on
-    stdout (None), every value at full precision."""
-    import csv
-    import sys
-    header, table = trajectory_table(data)
-    if path is None:
-        w = csv.writer(sys.stdout)
-        w.writerow(header)
-        w.writerows([repr(float(x)) for x in row] for row in table)
-        return
-    tmp = path + '.part'
-    with open(tmp, 'w', newline='') as f:
-        w = csv.writer(f)
-        w.writerow(header)
-        w.writerows([repr(float(x)) for x in row] for row in table)
-    os.replace(tmp, path)

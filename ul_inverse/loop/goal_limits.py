@@ -29,7 +29,8 @@ import numpy as np
 from ..core.files import InputError
 from ..core.limits import Evaluation, Limits, default_limits, evaluate, load_limits
 from ..core.problem import Problem
-from ..core.retime import PathInfeasible, RetimeOptions, Retiming, margin_reference, retime
+from ..core.quasistatic import margin_reference
+from ..core.retime import PathInfeasible, RetimeOptions, Retiming, retime
 from .goals import Goal, GoalError, goal_shape
 
 NO_LIMITS = 'none'          # limits_file: no limits at all
