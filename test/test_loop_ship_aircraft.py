@@ -18,9 +18,9 @@ from ul_inverse.core.models import get_model
 from ul_inverse.core.problem import Problem
 from ul_inverse.app.loop_bag import tracking
 from ul_inverse.app.scenarios import scenario
+from ul_inverse.loop.gains import closed_loop_matrix, configured_gains, gains_from_mapping
 from ul_inverse.loop.goals import Goal, GoalError
 from ul_inverse.loop.planner import Planner, PlannerConfig
-from ul_inverse.loop.gains import closed_loop_matrix, configured_gains, gains_from_mapping
 from ul_inverse.loop.simulation import PlantSim, initial_state
 from ul_inverse.paths import config_dir
 

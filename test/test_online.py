@@ -15,10 +15,10 @@ from ul_inverse.core.problem import Problem
 from ul_inverse.core.solver import solve
 from ul_inverse.core.stepper import Options
 from ul_inverse.core.trajectory import JOIN_ORDER, derivatives_at
-from ul_inverse.loop.processes import ros_args, ros_value
+from ul_inverse.loop.gains import Gains, GainsError, configured_gains, gains_from_mapping
 from ul_inverse.loop.goals import Goal, GoalError, check_goal
 from ul_inverse.loop.planner import Planner, PlannerConfig
-from ul_inverse.loop.gains import Gains, GainsError, configured_gains, gains_from_mapping
+from ul_inverse.loop.processes import ros_args, ros_value
 from ul_inverse.loop.simulation import PlanTable, PlantSim, initial_state
 from ul_inverse.paths import config_dir
 

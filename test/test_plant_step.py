@@ -8,8 +8,8 @@ from ul_inverse.core.limits import Limits
 from ul_inverse.core.models import get_model
 from ul_inverse.core.problem import Problem
 from ul_inverse.loop.gains import default_gains
-from ul_inverse.loop.planner import default_rest, start_motion
 from ul_inverse.loop.simulation import PlantSim, initial_state
+from ul_inverse.loop.start_point import default_rest, start_motion
 from ul_inverse.paths import config_dir
 
 SYSTEMS = [('two_mass', {}), ('elastic_arm', {'links': 1}), ('elastic_arm', {'links': 2}),

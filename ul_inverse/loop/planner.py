@@ -7,7 +7,8 @@ w] from a little before the current root to the end of the window.
 
 * ``replan(t)`` re-roots the window at the last grid time <= t and solves ``horizon``
   seconds from there, warm-started from the previous window's rows (``State.from_rows``:
-  the BDF history and the Newton predictor come from the rows just before the root).
+  the BDF history and the Newton predictor come from the rows just before the root; the
+  solve itself: ``window.solve_window``).
   Samples of gamma are taken at exactly k dt (``OnGrid``), and the first window starts
   from padded rest rows, so a row depends only on its grid index and the goals received:
   re-rooting reproduces the previous window bit for bit, and a replay of the same goals
@@ -27,64 +28,28 @@ ROS time so that k dt stays exact in floating point).
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
 from typing import Any, Sequence
 
 import numpy as np
 
 from ..core.analysis import can_rest
-from ..core.kernel import PREDICTOR_DEPTH, STATUS_MARGIN, STATUS_OK
+from ..core.kernel import PREDICTOR_DEPTH, STATUS_OK
 from ..core.limits import Limits
 from ..core.problem import Problem
-from ..core.start import consistent_start, restart_state, restarts
-from ..core.stepper import METHODS, InverseStepper, Options, State
+from ..core.start import consistent_start
+from ..core.stepper import METHODS, InverseStepper, Options
 from ..core.trajectory import JOIN_ORDER, Hold, Join, OnGrid, Piecewise, Steady, derivatives_at
 from .goals import GoalError
 from .settings import FEEDFORWARD, defaults
 from .splice import (MATCH_TOL, SETTLE, TRANSITION_ACCEL, TRANSITION_TRIES, GoalReport,
                      GoalSplicing, moving)
+from .start_point import default_rest, start_motion
+from .window import WindowReport, solve_window
 
 _FF = defaults(FEEDFORWARD)
 GRID_TOL = 1e-6             # fraction of dt: a time this close to a grid time is on it
 STOP_TIME = 1.0             # s, first try of the stop inserted when a window fails
-
-
-# --- the planner ----------------------------------------------------------------------------
-
-def default_rest(problem: Problem) -> np.ndarray:
-    """The outputs where a planner or a plant rests by default: those of the model's
-    nominal configuration, or its ``rest_outputs`` where it cannot rest there (the rotary
-    crane's nominal trolley is at the mast)."""
-    y = problem.Phi(problem.nominal(np.zeros(problem.model.m)))
-    rest = problem.model.rest_outputs
-    if rest is not None and not can_rest(problem, y):
-        return np.asarray(rest, dtype=float)
-    return y
-
-
-def start_motion(model, start_outputs, start_velocity, default_outputs
-                 ) -> tuple[np.ndarray, np.ndarray]:
-    """(y0, y0') where a planner or a plant starts: the arguments where given, else the
-    model's ``steady_motion`` (a vehicle under way), else ``default_outputs()`` at rest."""
-    steady = model.steady_motion
-    if start_outputs is not None and len(start_outputs):
-        y0 = np.asarray(start_outputs, dtype=float).ravel()
-    elif steady is not None:
-        y0 = np.asarray(steady[0], dtype=float)
-    else:
-        y0 = np.asarray(default_outputs(), dtype=float)
-    if start_velocity is not None and len(start_velocity):
-        v0 = np.asarray(start_velocity, dtype=float).ravel()
-    elif steady is not None:
-        v0 = np.asarray(steady[1], dtype=float)
-    else:
-        v0 = np.zeros(model.m)
-    for name, arr in (('start_outputs', y0), ('start_velocity', v0)):
-        if arr.shape != (model.m,) or not np.all(np.isfinite(arr)):
-            raise ValueError(f'{name} must be {model.m} finite numbers '
-                             f'({", ".join(model.output_names)}), got {list(arr)}')
-    return y0, v0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -116,26 +81,6 @@ class PlannerConfig:
             raise ValueError(f'unknown method {self.method!r} (one of: {", ".join(METHODS)})')
         if self.splice_lead < 0 or self.settle < 0:
             raise ValueError('splice_lead and settle must not be negative')
-
-
-@dataclass(frozen=True)
-class WindowReport:
-    """One solve: from grid time t_root over ``steps`` steps."""
-    t_root: float
-    t_end: float
-    steps: int
-    status: str                 # 'success', 'infeasible', 'failed'
-    message: str
-    newton_iterations: int
-    solve_time: float           # s, wall time of the solve
-
-    @property
-    def ok(self) -> bool:
-        return self.status == 'success'
-
-    @property
-    def us_per_step(self) -> float:
-        return 1e6 * self.solve_time / max(self.steps, 1)
 
 
 @dataclass
@@ -259,61 +204,12 @@ class Planner(GoalSplicing):
             ks = np.append(ks, self.k_last)
         return ks, self._rows[ks - self._k0]
 
-    # --- solving ---------------------------------------------------------------------------
     def _solve(self, plan: Piecewise, k_start: int, k_end: int
                ) -> tuple[WindowReport, np.ndarray]:
-        """Solve ``plan`` from the held row at k_start to k_end: (report, new rows).
-
-        Where the plan comes to rest or leaves it (``Piecewise.rests``: a goal's holds, its
-        arrival at rest, the rest it leaves) the method restarts, as ``solver.solve`` does
-        (u' jumps there; BDF-k would ring for k steps). A restart less than ``need`` steps
-        before k_start is solved again from there (its history is its own), so that every
-        root gives the same rows bit for bit."""
-        i = k_start - self._k0
-        if i < self.need - 1 or i >= len(self._rows):
-            raise ValueError(f'no history at grid index {k_start} (rows {self._k0}..'
-                             f'{self.k_last})')
-        k_lo = k_start - self.need
-        events = [(k_lo + k, e) for k, e in restarts(plan, k_lo * self.dt, k_end - k_lo,
-                                                    self.dt)]
-        behind = [(k, e) for k, e in events if k <= k_start]
-        tic = time.perf_counter()
-        if behind:
-            k_from, event = behind[-1]
-            state, _ = restart_state(self.problem, plan, self.options, k_from * self.dt, event)
-        else:
-            k_from = k_start
-            hist = self._rows[i - self.need + 1:i + 1]
-            state = State.from_rows(k_start * self.dt, hist, self.k_bdf, self.layout)
-        stepper = InverseStepper(self.problem, self.options, state)
-        grid = OnGrid(plan, self.dt)
-        parts, iterations, k, out = [], 0, k_from, None
-        for k_event, event in [(k, e) for k, e in events if k > k_start] + [(k_end, None)]:
-            _, z, out = stepper.advance(grid, k_event - k)
-            parts.append(np.array(z[:out.steps]))
-            iterations += out.newton_iterations
-            if out.status != STATUS_OK:
-                break
-            k = k_event
-            if event is not None:       # (the row there stays the one solved, as a
-                # restart behind k_start leaves the held row: the same either way)
-                state, _ = restart_state(self.problem, plan, self.options,
-                                         k_event * self.dt, event)
-                stepper = InverseStepper(self.problem, self.options, state)
-        elapsed = time.perf_counter() - tic
-        z = np.vstack(parts)[k_start - k_from:]
-        steps = k_end - k_start
-        if out.status == STATUS_OK and not np.all(np.isfinite(z)):
-            status, message = 'failed', 'non-finite values in the solution'
-        elif out.status == STATUS_OK:
-            status, message = 'success', f'solved {steps} steps'
-        else:
-            status = 'infeasible' if out.status == STATUS_MARGIN else 'failed'
-            message = stepper.message
-        report = WindowReport(t_root=k_start * self.dt, t_end=k_end * self.dt, steps=steps,
-                              status=status, message=message,
-                              newton_iterations=iterations, solve_time=elapsed)
-        return report, z
+        """Solve ``plan`` from the held row at k_start to k_end: (report, new rows)
+        (``window.solve_window``)."""
+        return solve_window(self.problem, self.options, plan, self._rows, self._k0, k_start,
+                            k_end, self.need)
 
     def _commit(self, k_start: int, new_rows: np.ndarray, keep_from: int) -> None:
         """Rows: the held ones from ``keep_from`` (minus history) to k_start, then new_rows."""

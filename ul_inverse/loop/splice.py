@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -45,9 +45,7 @@ from ..core.trajectory import (JOIN_ORDER, Join, Piecewise, Shifted, Steady, der
                                rest_at)
 from .goal_limits import Fitted, LimitError, check_plan, fit_goal, refusal
 from .goals import Goal, GoalError, check_goal, goal_shape
-
-if TYPE_CHECKING:
-    from .planner import WindowReport
+from .window import WindowReport
 
 MIN_JOIN = 0.02             # s, a first point closer than this to t_s counts as "now"
 MATCH_TOL = 1e-6            # a first point this close (derivatives 0..2) continues the plan

@@ -37,10 +37,10 @@ from trajectory_msgs.msg import JointTrajectory
 
 from ..core.analysis import pointwise, realization
 from ..core.problem import Problem
-from ..loop.goalqueue import GoalQueue, QueueFull, Waiting
-from ..loop.latency import MessageLatency
 from ..loop.goal_limits import node_limits, with_reserve
+from ..loop.goalqueue import GoalQueue, QueueFull, Waiting
 from ..loop.goals import GoalError, check_goal
+from ..loop.latency import MessageLatency
 from ..loop.planner import Planner, PlannerConfig
 from ..loop.settings import FEEDFORWARD
 from . import follow

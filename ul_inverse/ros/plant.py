@@ -34,13 +34,13 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from ..core.problem import Problem
+from ..loop.gains import default_gains, gain_targets, gains_from_mapping
 from ..loop.goal_limits import node_limits
 from ..loop.latency import LatencyStats, MessageLatency
-from ..loop.planner import default_rest, start_motion
-from ..loop.settings import PLANT
-from ..loop.gains import default_gains, gain_targets, gains_from_mapping
 from ..loop.mujoco_plant import MujocoSim, check_engine
+from ..loop.settings import PLANT
 from ..loop.simulation import PlanTable, PlantSim, initial_state
+from ..loop.start_point import default_rest, start_motion
 from ..paths import config_dir
 from . import messages as msgs
 from .common import node_main
