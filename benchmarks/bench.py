@@ -80,7 +80,7 @@ def best_of(fn, repeats: int) -> float:
 
 # Variants of the kernel, measured side by side, each adding one change to the one after it:
 # 'before'        the kernel before 0.3: full Newton (a Jacobian and an LU per iteration),
-#                 the row-wise LU, built without kernel.FAST_CFLAGS
+#                 the row-wise LU, built without kernel_build.FAST_CFLAGS
 # 'full-rowwise'  the same, built with FAST_CFLAGS (-ftree-vectorize)
 # 'full'          and the column-wise LU (the same numbers as the two above)
 # 'chord-dense'   and one Jacobian per step (chord Newton with the LU of all 3n + 2m rows)
@@ -93,14 +93,14 @@ NEWTON_OF = {'chord': 'chord', 'chord-dense': 'chord-dense', 'full': 'full',
 
 def problem_before(problem):
     """The problem with a kernel built as before 0.3 (without FAST_CFLAGS)."""
-    from ul_inverse.core import kernel as kernel_module
+    from ul_inverse.core import kernel_build
     before = Problem(problem.model, problem.params)
-    saved = kernel_module.FAST_CFLAGS
-    kernel_module.FAST_CFLAGS = ()
+    saved = kernel_build.FAST_CFLAGS
+    kernel_build.FAST_CFLAGS = ()
     try:
         before.kernel       # built (or loaded) now, with the flags of before
     finally:
-        kernel_module.FAST_CFLAGS = saved
+        kernel_build.FAST_CFLAGS = saved
     return before
 
 
@@ -200,9 +200,10 @@ def count_instructions(problem, traj, method: str, variants: tuple[str, ...]) ->
     import shutil
     import subprocess
     import tempfile
-    from ul_inverse.core import kernel as kernel_module
-    from ul_inverse.core.kernel import BDF_ALPHA, NEWTON, kernel_source
-    cc, valgrind = kernel_module._compiler(), shutil.which('valgrind')
+    from ul_inverse.core import kernel_build
+    from ul_inverse.core.kernel import BDF_ALPHA, NEWTON
+    from ul_inverse.core.kernel_build import kernel_source
+    cc, valgrind = kernel_build._compiler(), shutil.which('valgrind')
     if cc is None or valgrind is None:
         return None
     options = Options(dt=DT, method=method)
@@ -224,11 +225,11 @@ def count_instructions(problem, traj, method: str, variants: tuple[str, ...]) ->
             f.write(HARNESS_C)
         with open(os.path.join(tmp, 'kernel.c'), 'w') as f:
             f.write(kernel_source(problem.sym))
-        base = [f for f in kernel_module.CFLAGS if f not in ('-fPIC', '-shared')]
+        base = [f for f in kernel_build.CFLAGS if f not in ('-fPIC', '-shared')]
         for v in variants:
             exe = os.path.join(tmp, 'before' if v == 'before' else 'now')
             if not os.path.exists(exe):
-                flags = base + ([] if v == 'before' else list(kernel_module.FAST_CFLAGS))
+                flags = base + ([] if v == 'before' else list(kernel_build.FAST_CFLAGS))
                 subprocess.run([cc, *flags, '-o', exe, os.path.join(tmp, 'harness.c'),
                                 os.path.join(tmp, 'kernel.c'), '-lm'], check=True)
             ir = []

@@ -9,7 +9,7 @@ import pytest
 
 from helpers import cubic_output_model, rel_max_error
 from ul_inverse.app import cli
-from ul_inverse.core import files, kernel
+from ul_inverse.core import files, kernel, kernel_build
 from ul_inverse.core.files import read_trajectory, result_csv_header, write_result_csv
 from ul_inverse.core.models import get_model
 from ul_inverse.core.problem import Problem
@@ -318,12 +318,12 @@ def test_a_cached_kernel_loads_without_generating_its_source(monkeypatch, tmp_pa
 
     def no_source(sym):
         raise AssertionError('the source was generated for a cached kernel')
-    monkeypatch.setattr(kernel, 'kernel_source', no_source)
+    monkeypatch.setattr(kernel_build, 'kernel_source', no_source)
     again = Problem(get_model('two_mass')).kernel
     assert again.compiled
     sym = again.sym
-    assert kernel.structure_key(sym) == kernel.structure_key(first.sym)
-    assert kernel.structure_key(sym) != kernel.structure_key(
+    assert kernel_build.structure_key(sym) == kernel_build.structure_key(first.sym)
+    assert kernel_build.structure_key(sym) != kernel_build.structure_key(
         Problem(get_model('elastic_arm', {'links': 1})).sym)
 
 

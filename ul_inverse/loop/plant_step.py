@@ -2,7 +2,7 @@
 
 ``simulation.step_function`` (the feedback law, the saturation and the RK4 step, one CasADi
 expression) is generated as C by CasADi with a loop over the steps (``DRIVER`` below), built
-once per model structure into the kernel's cache (``core.kernel.build_library``, the key a
+once per model structure into the kernel's cache (``core.kernel_build.build_library``, the key a
 digest of the step function's serialization, this file and the compiler flags) and called
 through ctypes. The same numbers as CasADi's own evaluation of that function (its virtual
 machine, ``PlantSim``'s fallback without a compiler or with UL_INVERSE_NO_COMPILE=1), up to
@@ -18,7 +18,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from ..core.kernel import CFLAGS, FAST_CFLAGS, _compiler, build_library
+from ..core.kernel_build import CFLAGS, FAST_CFLAGS, _compiler, build_library
 
 _DP = ctypes.POINTER(ctypes.c_double)
 DRIVER = r"""
