@@ -14,7 +14,8 @@ the inverse model, from the same URDF (or an MJCF file).
   the outputs y = Phi(q) are the model's output map at MuJoCo's state (a sensor). A run
   that MuJoCo flags (a state it resets, an input beyond 1e10 it zeroes) raises
   FloatingPointError with MuJoCo's message, as PlantSim's non-finite state does; MuJoCo's
-  warnings are kept in the process, not appended to MUJOCO_LOG.TXT in the working folder.
+  warnings are kept in the process, not appended to MUJOCO_LOG.TXT in the working folder;
+* ``make_engine``: the plant node's simulator, this one or ``PlantSim``, by its ``engine``.
 """
 from __future__ import annotations
 
@@ -30,7 +31,7 @@ from ..core.model import ModelError
 from ..core.problem import Problem
 from .gains import Gains
 from .settings import ENGINES
-from .simulation import input_bounds
+from .simulation import PlantSim, input_bounds
 
 EPS_MASS = 1e-12      # MuJoCo refuses massless moving bodies and singular inertias: bound them
 EPS_INERTIA = 1e-12
@@ -323,3 +324,15 @@ class MujocoSim:
                                      f'(MuJoCo: {what})')
         self.steps += steps
         return X, U
+
+
+def make_engine(problem: Problem, engine: str, q0, v0, *, h: float, gains: Gains,
+                limits: Limits | None, urdf_path: str = '', mjcf_path: str = ''):
+    """(simulator, note for the log) of the plant's ``engine``: ``PlantSim`` (the model's
+    RK4) or ``MujocoSim``, the engine settings checked first (``check_engine``)."""
+    check_engine(engine, urdf_path, mjcf_path)
+    if engine == 'model':
+        return PlantSim(problem, q0, v0, h=h, gains=gains, limits=limits), 'RK4'
+    sim = MujocoSim(problem, q0, v0, h=h, gains=gains, urdf_path=urdf_path,
+                    mjcf_path=mjcf_path, limits=limits)
+    return sim, f'MuJoCo RK4 ({sim.source})'

@@ -5,8 +5,9 @@ set (so a model mismatch can be set: ``-p m:=110.0``), or with ``engine:=mujoco`
 machine's URDF (or ``mjcf``) in MuJoCo (:mod:`ul_inverse.loop.mujoco_plant`), under
 u = u_ff + feedback (``config/gains/<system>.yaml``, ``gains.<input>.<name>:=[kp, kd]``).
 u_ff, q_d, v_d are the feedforward's ``control_plan``/``plan`` interpolated at the plant's
-time (falling back to the latest ``control``/``predicted_state``). Publishes
-``joint_states``, ``outputs``, ``applied_control`` every ``step_period``, ``visualization``
+time (falling back to the latest ``control``/``predicted_state``:
+:mod:`ul_inverse.loop.plant_inputs`). Publishes ``joint_states``, ``outputs``,
+``applied_control`` every ``step_period``, ``visualization``
 (the machine, drawn by :mod:`ul_inverse.ros.markers`), ``/clock`` with ``sim_time``, and
 its status on ``~/status`` (``plant/status``) and ``/diagnostics`` (controls received, how
 late they came, steps without a plan: :mod:`ul_inverse.loop.latency`).
@@ -37,9 +38,10 @@ from ..core.problem import Problem
 from ..loop.gains import default_gains, gain_targets, gains_from_mapping
 from ..loop.goal_limits import node_limits
 from ..loop.latency import LatencyStats, MessageLatency
-from ..loop.mujoco_plant import MujocoSim, check_engine
+from ..loop.mujoco_plant import make_engine
+from ..loop.plant_inputs import PlantInputs
 from ..loop.settings import PLANT
-from ..loop.simulation import PlanTable, PlantSim, initial_state
+from ..loop.simulation import initial_state
 from ..loop.start_point import default_rest, start_motion
 from ..paths import config_dir
 from . import messages as msgs
@@ -103,15 +105,14 @@ class PlantNode(Node):
         if not p['feedback']:
             gains = gains_from_mapping(model, {})
         self.limits = node_limits(model, p['limits_file'])
-        self.sim = self._engine(p, q0, v0, gains)
+        self.sim, self.engine_note = make_engine(
+            self.problem, p['engine'], q0, v0, h=self.h, gains=gains, limits=self.limits,
+            urdf_path=p['urdf'], mjcf_path=p['mjcf'])
         self.saturated_seen = self.sim.saturated.copy()     # at the last status
-        self.hold_u, self.hold_q, self.hold_v = u0, q0, v0
+        self.inputs = PlantInputs(q0, v0, u0)    # what it applies besides its feedback
         now = 0 if self.sim_time else self.get_clock().now().nanoseconds
         self.t0_ns = now - now % self.period_ns
         self.t_ns = self.t0_ns
-        self.plan_x, self.plan_u = PlanTable(), PlanTable()
-        self.last_u: np.ndarray | None = None
-        self.last_qv: tuple | None = None
         self.answered_ns = -1       # stamp of the latest control received
         self.any_answer = False
         # wall time the current tick was first sent, and last sent (re-sends)
@@ -123,25 +124,13 @@ class PlantNode(Node):
         self.stamp_age = LatencyStats()     # wall clock: arrival - header stamp
         self.rtt = LatencyStats()           # sim_time: tick sent -> its control
         self.rtt_ns = -1                    # the tick whose round trip was taken
-        self.controls = self.fallback_steps = 0
+        self.controls = 0
         self.first_control_wall: float | None = None
-        self.plan_lead: float | None = None     # least plan end - plant time [s]
         self.free_since: tuple[float, int] | None = None
         self.clock_sent_ns = -1
         self.done = self.failed = False
         self.wait_for_goals = p['wait_for_goals'] if self.sim_time else 0
         self.started = self.wait_for_goals == 0
-
-    def _engine(self, p: dict, q0, v0, gains):
-        """The simulator of ``engine``: PlantSim (the model's RK4) or MujocoSim."""
-        check_engine(p['engine'], p['urdf'], p['mjcf'])
-        if p['engine'] == 'model':
-            self.engine_note = 'RK4'
-            return PlantSim(self.problem, q0, v0, h=self.h, gains=gains, limits=self.limits)
-        sim = MujocoSim(self.problem, q0, v0, h=self.h, gains=gains,
-                        urdf_path=p['urdf'], mjcf_path=p['mjcf'], limits=self.limits)
-        self.engine_note = f'MuJoCo RK4 ({sim.source})'
-        return sim
 
     def _make_io(self, p: dict) -> None:
         self.markers = self._markers(p['visualization'])
@@ -225,7 +214,7 @@ class PlantNode(Node):
         if u is None:
             return
         self._note_control(ns)
-        self.last_u = u
+        self.inputs.last_u = u
         self.answered_ns = max(self.answered_ns, ns)
         self.any_answer = True
         if self.sim_time:
@@ -234,13 +223,13 @@ class PlantNode(Node):
     def on_state(self, msg) -> None:
         _, q, v, _ = msgs.joint_state_arrays(msg, self.model.q_names)
         if q is not None and v is not None:
-            self.last_qv = (q, v)
+            self.inputs.last_qv = (q, v)
 
     def on_plan(self, msg, info) -> None:
         self.lat['plan'].add_info(info)
         a = msgs.trajectory_arrays(msg, self.model.q_names)
         if a and a['positions'] is not None and a['velocities'] is not None:
-            self.plan_x.update(self._sec(a['t_ns']), a['positions'], a['velocities'])
+            self.inputs.plan_x.update(self._sec(a['t_ns']), a['positions'], a['velocities'])
             if self.markers is not None:
                 self.markers.desired_path = np.array([self.nominal.Phi(q)
                                                       for q in a['positions']])
@@ -249,7 +238,7 @@ class PlantNode(Node):
         self.lat['control_plan'].add_info(info)
         a = msgs.trajectory_arrays(msg, self.model.u_names)
         if a and a['efforts'] is not None:
-            self.plan_u.update(self._sec(a['t_ns']), a['efforts'])
+            self.inputs.plan_u.update(self._sec(a['t_ns']), a['efforts'])
 
     def _note_control(self, ns: int) -> None:
         """Counts, the first arrival (logged), the stamp age or the lockstep round trip."""
@@ -269,10 +258,10 @@ class PlantNode(Node):
     def publish_status(self) -> None:
         """plant/status: what came from the feedforward and how late (latched, 2 Hz)."""
         values = {'system': self.model.name, 't': (self.t_ns - self.t0_ns) / 1e9,
-                  'controls': self.controls, 'fallback_steps': self.fallback_steps,
+                  'controls': self.controls, 'fallback_steps': self.inputs.fallback_steps,
                   'lockstep_timeouts': self.timeouts}
-        if self.plan_lead is not None:
-            values['plan_lead_ms_min'] = 1e3 * self.plan_lead
+        if self.inputs.plan_lead is not None:
+            values['plan_lead_ms_min'] = 1e3 * self.inputs.plan_lead
         for name, lat in self.lat.items():
             values.update(lat.summary(name))
         if self.sim_time:
@@ -355,31 +344,9 @@ class PlantNode(Node):
             self.advance()
 
     # --- simulation -----------------------------------------------------------------
-    def references(self, t: np.ndarray):
-        """(u_ff, q_d, v_d) at the times t (N,): the plans, else the latest samples."""
-        N, n = len(t), self.model.n
-        x = self.plan_x.at_many(t)
-        u = self.plan_u.at_many(t)
-        if x is not None:
-            Qd, Vd = x
-        else:
-            q_d, v_d = self.last_qv if self.last_qv is not None else \
-                (self.hold_q, self.hold_v)
-            Qd, Vd = np.tile(q_d, (N, 1)), np.tile(v_d, (N, 1))
-        if self.plan_u.t is not None:
-            lead = self.plan_u.t[-1] - t[-1]
-            self.plan_lead = lead if self.plan_lead is None else min(self.plan_lead, lead)
-        if u is not None:
-            U_ff = u[0]
-        else:
-            if self.plan_u.t is not None:   # a plan came, but not for this time
-                self.fallback_steps += 1
-            U_ff = np.tile(self.last_u if self.last_u is not None else self.hold_u, (N, 1))
-        return U_ff, Qd, Vd
-
     def advance(self) -> None:
         t = (self.t_ns - self.t0_ns) / 1e9
-        U_ff, Qd, Vd = self.references(t + self.h * np.arange(self.substeps))
+        U_ff, Qd, Vd = self.inputs.at(t + self.h * np.arange(self.substeps))
         try:
             _, U = self.sim.advance(U_ff, Qd, Vd)
         except FloatingPointError as exc:
