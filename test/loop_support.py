@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from ul_inverse.core.models import get_model
-from ul_inverse.core.solver import Problem
+from ul_inverse.core.problem import Problem
 from ul_inverse.bag.loopbag import read_loop_bag
 from ul_inverse.loop.tracking import tracking
 from ul_inverse.app.loop_run import run_loop

@@ -22,7 +22,7 @@ import pytest
 from reliability_support import MALFORMED, start_helper
 from ul_inverse.bag.loopbag import read_loop_bag
 from ul_inverse.core.models import get_model
-from ul_inverse.core.solver import Problem
+from ul_inverse.core.problem import Problem
 from ul_inverse.loop.processes import Loop, ros_args
 from ul_inverse.loop.tracking import tracking
 

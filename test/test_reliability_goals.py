@@ -16,7 +16,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from ul_inverse.core.models import get_model
-from ul_inverse.core.solver import Problem
+from ul_inverse.core.problem import Problem
 from ul_inverse.core.files import MAX_OUTPUT_VALUE
 from ul_inverse.loop.goals import GoalError
 from ul_inverse.loop.planner import Planner, PlannerConfig

@@ -9,7 +9,7 @@ from ul_inverse.bag.loopbag import read_loop_bag
 from ul_inverse.loop.tracking import tracking
 from ul_inverse.app.scenarios import TRACK_FROM, scenario
 from ul_inverse.core.models import get_model
-from ul_inverse.core.solver import Problem
+from ul_inverse.core.problem import Problem
 from ul_inverse.loop.processes import Loop
 
 from ros2_tools import ROS2, colcon_workspace, installed_env, require_ros2, ros2, wait_until

@@ -28,8 +28,9 @@ import numpy as np
 
 from ..core.files import InputError
 from ..core.limits import Evaluation, Limits, default_limits, evaluate, load_limits
-from ..core.retime import PathInfeasible, RetimeOptions, Retiming, margin_reference, retime
-from ..core.solver import Problem
+from ..core.problem import Problem
+from ..core.quasistatic import margin_reference
+from ..core.retime import PathInfeasible, RetimeOptions, Retiming, retime
 from .goals import Goal, GoalError, goal_shape
 
 NO_LIMITS = 'none'          # limits_file: no limits at all
