@@ -1,6 +1,8 @@
-"""What every test file may use: the paths of the checkout, the small_disk fixture."""
+"""What every test file may use: the paths of the checkout, the small_disk fixture; after
+each test module, the ros2cli daemons its ``ros2`` calls started are stopped."""
 import os
 import subprocess
+import sys
 
 import pytest
 
@@ -19,3 +21,11 @@ def small_disk(tmp_path):
         pytest.skip(f'cannot mount a tmpfs here: {done.stderr.strip()}')
     yield mount
     subprocess.run(['umount', '-l', str(mount)], capture_output=True)
+
+
+@pytest.fixture(scope='module', autouse=True)
+def _ros2_daemons_stopped():
+    yield
+    tools = sys.modules.get('ros2_tools')
+    if tools is not None:
+        tools.stop_daemons()

@@ -59,9 +59,24 @@ def require_interfaces() -> None:
                     + (probe.stderr.strip().splitlines() or [''])[-1])
 
 
+_DAEMON_ENVS: dict[str, dict] = {}     # ROS_DOMAIN_ID -> an environment of that domain
+
+
+def stop_daemons() -> None:
+    """``ros2 daemon stop`` in every domain ``ros2`` ran in since the last call: ros2cli
+    leaves a daemon per domain running after the verbs that use it; it would outlive the
+    test and serve the next test given the same domain a graph cached from this one
+    (conftest.py calls this after each test module)."""
+    for env in _DAEMON_ENVS.values():
+        subprocess.run([str(ROS2), 'daemon', 'stop'], env=env, capture_output=True,
+                       timeout=60)
+    _DAEMON_ENVS.clear()
+
+
 def ros2(loop, *args: str, timeout: float = 60.0, check: bool = False
          ) -> subprocess.CompletedProcess:
     """``ros2 ARGS`` in the loop's ROS domain; output as text."""
+    _DAEMON_ENVS.setdefault(loop.env.get('ROS_DOMAIN_ID', '0'), dict(loop.env))
     proc = subprocess.run([str(ROS2), *args], env=loop.env, capture_output=True, text=True,
                           timeout=timeout)
     if check:

@@ -6,8 +6,9 @@ the rows at rest included: a start-up spike or a wrong first guess of the deriva
 the ends of the samples would show there first.
 
 The motion: a C4 rest-to-rest polynomial (its derivatives up to the 4th vanish at both
-ends, so the inputs are continuous), 1 s at rest, the move, 1 s at rest; the plant is the
-nominal model without an offset, so what the feedforward publishes is all there is."""
+ends, so the inputs are continuous), 1 s at rest, the move, 1 s at rest; both nodes start
+at rest at the file's first row (run_loop), the plant is the nominal model without an
+offset, so what the feedforward publishes is all there is."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -108,7 +109,6 @@ def test_a_crane_follows_a_file_of_positions_sampled_every_ms(tmp_path, system, 
     the accuracy, the limits have tests of their own)."""
     from ul_inverse.core.models import get_model
     model = get_model(system)
-    assert tuple(y0) == model.rest_outputs          # (the nodes' default start)
     motion = RestToRest(y0, y1, REST, 4.0)
     t, u, tf = run_goal(tmp_path, system, list(model.output_names), motion,
                         REST + 4.0 + REST, 0.001, limits_file='none')
