@@ -115,3 +115,19 @@ def test_a_plant_told_use_sim_time_says_what_to_do_instead(tmp_path):
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and 'sim_time:=true' in lines[0], proc.stderr
+
+
+@pytest.mark.parametrize('args, match', [
+    (['feedforward', 'overhead_crane', '--ros-args', '-p', 'system:=two_mass'],
+     'feedforward: the system is given twice: overhead_crane (the argument) and two_mass '
+     '(-p system:=); give one'),
+    (['plant', 'overhead_crane', '--ros-args', '-p', 'start_outputs:=[1.0]'],
+     'start_outputs must be 3 finite numbers (x, y, z), got [1.0]'),
+])
+def test_a_node_given_conflicting_or_short_settings_says_so_in_one_line(args, match):
+    import subprocess
+    import sys
+    proc = subprocess.run([sys.executable, '-m', 'ul_inverse.app.cli', *args],
+                          capture_output=True, text=True, timeout=120)
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 2 and len(lines) == 1 and match in lines[0], proc.stderr

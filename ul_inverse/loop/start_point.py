@@ -43,5 +43,5 @@ def start_motion(model, start_outputs, start_velocity, default_outputs
     for name, arr in (('start_outputs', y0), ('start_velocity', v0)):
         if arr.shape != (model.m,) or not np.all(np.isfinite(arr)):
             raise ValueError(f'{name} must be {model.m} finite numbers '
-                             f'({", ".join(model.output_names)}), got {list(arr)}')
+                             f'({", ".join(model.output_names)}), got {arr.tolist()}')
     return y0, v0

@@ -211,6 +211,12 @@ def node_main(name: str, node_class: Callable[..., Any], table: Sequence[Any],
     args = parser.parse_args(own)
     if getattr(args, 'managed', False):
         node_class = managed_class
+    other = [a.split(':=', 1)[1] for b, a in zip(ros_args, ros_args[1:])
+             if b in ('-p', '--param') and a.startswith('system:=')]
+    if args.system is not None and any(v != args.system for v in other):
+        print(f'{name}: the system is given twice: {args.system} (the argument) and '
+              f'{other[-1]} (-p system:=); give one', file=sys.stderr)
+        return 2
     with ros_session(ros_args, program=name) as stop:
         try:
             node = node_class(args.system)
