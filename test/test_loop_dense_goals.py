@@ -53,10 +53,11 @@ def goal_file(folder: Path, names, motion: RestToRest, end: float, spacing: floa
 
 
 def run_goal(tmp_path: Path, system: str, names, motion: RestToRest, end: float,
-             spacing: float, **settings):
-    """One loop run of the file goal; (ticks t, published u, closed-form time of t)."""
+             spacing: float, ff: dict | None = None, **settings):
+    """One loop run of the file goal (``settings`` for both nodes, ``ff`` for the
+    feedforward alone); (ticks t, published u, closed-form time of t)."""
     sc = Scenario(system, file=str(goal_file(tmp_path, names, motion, end, spacing)),
-                  plant_params=dict(settings), ff_params=dict(settings))
+                  plant_params=dict(settings), ff_params={**settings, **(ff or {})})
     res, run, model, problem = loop_run(sc, tmp_path)
     status = run['status'][-1]
     assert int(status['goals_accepted']) == 1 and status['failed_windows'] == '0', status
@@ -64,15 +65,20 @@ def run_goal(tmp_path: Path, system: str, names, motion: RestToRest, end: float,
     return t, run['control'].values['effort'], t - GOAL_AT     # the file's time 0 at GOAL_AT
 
 
-@pytest.mark.parametrize('spacing, bound, rest_bound', [
-    # of the peak of F: measured 4.5e-4 (1 ms) and 1.9e-5 (50 ms), both at the first tick of
-    # the move, where the 5th derivative jumps from 0; at rest 5e-21 N and 5.9e-14 N
-    (0.001, 1.5e-3, 1e-12),
-    (0.05, 6e-5, 2e-13),
+@pytest.mark.parametrize('spacing, dt, bound, rest_bound', [
+    # of the peak of F: measured 4.5e-4 (1 ms samples), 1.9e-5 (20 ms and 50 ms), 2.7e-3
+    # (1 ms samples solved at 5 ms steps), each at the first ticks of the move, where the
+    # 5th derivative jumps from 0; at rest 5e-21, 3.1e-12, 5.9e-14 and 2.4e-11 N
+    (0.001, None, 1.5e-3, 1e-12),
+    (0.02, None, 6e-5, 1e-11),
+    (0.05, None, 6e-5, 2e-13),
+    (0.001, 0.005, 8e-3, 1e-10),
 ])
-def test_two_mass_follows_a_file_of_positions(tmp_path, spacing, bound, rest_bound):
+def test_two_mass_follows_a_file_of_positions(tmp_path, spacing, dt, bound, rest_bound):
+    """At the feedforward's steps (dt, default 1 ms) finer and coarser than the samples."""
     motion = RestToRest([0.0], [1.0], REST, 3.0)
-    t, u, tf = run_goal(tmp_path, 'two_mass', ['s'], motion, REST + 3.0 + REST, spacing)
+    t, u, tf = run_goal(tmp_path, 'two_mass', ['s'], motion, REST + 3.0 + REST, spacing,
+                        ff={'dt': dt} if dt else None)
     D = np.array([motion.derivative(tf, k)[:, 0] for k in range(5)])
     _, _, F = flat.two_mass(D, m1=1.0, m2=1.0, k=100.0, d=0.5)
     peak = float(np.max(np.abs(F)))
