@@ -8,7 +8,9 @@ time, and leaves out the bag's own ``/clock``. Stops on SIGINT/SIGTERM.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from typing import Any, Iterable, Sequence
@@ -34,6 +36,8 @@ DEFAULT_CLOCK_HZ = 40.0
 MAX_SLEEP_S = 0.05
 # at the end: how long to wait for reliable subscribers to acknowledge everything [s]
 ACK_TIMEOUT_S = 5.0
+# after that: how long the middleware's teardown may take before the process just exits [s]
+TEARDOWN_S = 10.0
 # with --wait-for-subscribers: once every publisher sees a subscriber, wait this long more
 # so that the subscribers have matched the publishers too (discovery is not symmetric: a
 # volatile reader that matches late skips what was sent before) [s]
@@ -188,11 +192,28 @@ def replay(reader: BagReader, names: Sequence[str], options: ReplayOptions,
             count = play(node, reader.messages(names), options, stop) if names else 0
             if not stop.requested:
                 node.wait_for_acks(ACK_TIMEOUT_S)
+            print(f'{PROG}: {count} messages on {len(names)} topics from {reader.path}'
+                  + (' (stopped)' if stop.requested else ''), file=sys.stderr, flush=True)
+            guard = _teardown_guard()
         finally:
             node.destroy_node()
-    print(f'{PROG}: {count} messages on {len(names)} topics from {reader.path}'
-          + (' (stopped)' if stop.requested else ''), file=sys.stderr)
+    guard.cancel()
     return 0
+
+
+def _teardown_guard() -> threading.Timer:
+    """Everything is played (and acknowledged, or past ACK_TIMEOUT_S) before this: a
+    teardown of the middleware that takes longer than TEARDOWN_S (destroy_node hung in Fast
+    DDS, rarely, after a subscriber left: seen 2 in ~200 runs) ends the process at once,
+    with exit status 0 and a line saying so, instead of hanging."""
+    def give_up() -> None:
+        print(f'{PROG}: the middleware did not shut down within {TEARDOWN_S:g} s; exiting',
+              file=sys.stderr, flush=True)
+        os._exit(0)
+    timer = threading.Timer(TEARDOWN_S, give_up)
+    timer.daemon = True
+    timer.start()
+    return timer
 
 
 if __name__ == '__main__':
