@@ -233,6 +233,24 @@ def load_model_file(path: str) -> Model:
     except OSError as exc:
         raise InputError(f'{path}: cannot read model file ({exc.strerror or exc})') from exc
     doc, lines = read_mapping(path, raw, 'coordinates, inputs')
+    coords, inputs, params, outputs = _declarations(path, doc, lines)
+    equations = _equations_of(path, doc, lines, coords, inputs, outputs)
+    nominal = _nominal_of(path, doc, coords, outputs)
+    model = Model(name=str(getattr(doc.get('name'), 'value', None)
+                           or os.path.splitext(os.path.basename(path))[0]),
+                  q_names=tuple(coords), v_names=tuple(coords), u_names=tuple(inputs),
+                  output_names=tuple(outputs), parameters=tuple(params), equations=equations,
+                  nominal=nominal, description=str(getattr(doc.get('description'), 'value', '')),
+                  rest_outputs=_start_of(path, doc, lines, outputs))
+    # parse everything now, so that a broken file fails at load with its line
+    s, _ = model.symbols()
+    equations(s)
+    nominal(model.parameter_values())
+    return model
+
+
+def _declarations(path: str, doc: dict, lines: dict) -> tuple[list, list, list, list]:
+    """The coordinates, inputs, parameters and outputs the file declares, checked."""
     for key in doc:
         if key not in KEYS:
             raise _fail(path, lines.get(key, 1), f'unknown key {key!r} (known: {", ".join(sorted(KEYS))})')
@@ -257,8 +275,17 @@ def load_model_file(path: str) -> Model:
     if len(set(all_names)) != len(all_names):
         dup = next(n for n in all_names if all_names.count(n) > 1)
         raise ModelError(f'{path}: the name {dup!r} is declared twice')
-    name = str(getattr(doc.get('name'), 'value', None) or os.path.splitext(os.path.basename(path))[0])
-    spec = dict(path=path, doc=doc, coords=coords, inputs=inputs, outputs=outputs)
+    return coords, inputs, params, outputs
+
+
+def _equations_of(path: str, doc: dict, lines: dict, coords: list, inputs: list,
+                  outputs: list) -> Callable[[Symbols], Equations]:
+    """The model's equations function: Lagrange's equations of the file's energies and forces.
+
+    Velocity-dependent generalized forces are allowed (explicit damping); an output may depend
+    on the coordinates only, and some input must appear in the forces.
+    """
+    forces = doc['generalized_forces']
 
     def equations(s: Symbols) -> Equations:
         table = {c: s.q[i] for i, c in enumerate(coords)}
@@ -271,9 +298,6 @@ def load_model_file(path: str) -> Model:
         R = parser.parse(doc['dissipation'], 'dissipation') if 'dissipation' in doc else 0
         F = ca.vertcat(*[parser.parse(forces[c], f'generalized_forces.{c}') if c in forces
                          else ca.SX(0) for c in coords])
-        for c in coords:
-            if c in forces and ca.depends_on(F[coords.index(c)], s.v):
-                pass   # velocity-dependent forces are allowed (explicit damping)
         Phi = []
         for o in outputs:
             expr = parser.parse(doc['outputs'][o], f'outputs.{o}')
@@ -286,14 +310,18 @@ def load_model_file(path: str) -> Model:
         if not ca.depends_on(ca.vertcat(F), s.u):
             raise _fail(path, lines['generalized_forces'], 'no input appears in the generalized forces')
         M, Q = lagrange(s.q, s.v, T, V, F, R)
+        with_accelerations = {**table, **{f'{c}_ddot': s.a[k] for k, c in enumerate(coords)}}
         margins = tuple(
             Margin(str(getattr(mg.get('name'), 'value', f'margin{i}')),
-                   ExpressionParser(path, {**table, **{f'{c}_ddot': s.a[k] for k, c in enumerate(coords)}})
-                   .parse(mg['expr'], f'margins[{i}].expr'),
+                   ExpressionParser(path, with_accelerations).parse(mg['expr'], f'margins[{i}].expr'),
                    str(getattr(mg.get('meaning'), 'value', 'feasibility margin violated')))
             for i, mg in enumerate(doc.get('margins') or []))
         return Equations(M=M, Q=Q, Phi=ca.vertcat(*Phi), margins=margins)
+    return equations
 
+
+def _nominal_of(path: str, doc: dict, coords: list, outputs: list) -> Callable:
+    """The model's nominal-configuration function, from the file's ``nominal`` mapping."""
     def nominal(p, y0=None, yd=None):
         spec_nom = doc.get('nominal') or {}
         q = np.zeros(len(coords))
@@ -309,28 +337,23 @@ def load_model_file(path: str) -> Model:
             f = ca.Function('nom', [ca.vertcat(*syms_list(syms, outputs))], [expr])
             q[coords.index(c)] = float(f(np.zeros(len(outputs)) if y0 is None else y0))
         return q
+    return nominal
 
+
+def _start_of(path: str, doc: dict, lines: dict, outputs: list) -> tuple[float, ...] | None:
+    """The file's ``start`` outputs (where the machine rests), or None when it gives none."""
     start = doc.get('start')
-    rest = None
-    if start is not None:
-        if not isinstance(start, dict) or set(start) != set(outputs):
-            raise _fail(path, lines['start'], f"'start' must give a number for each output ({', '.join(outputs)})")
-        rest = []
-        for o in outputs:
-            val = start[o].value
-            if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val):
-                raise _fail(path, start[o].line, f'start.{o}: expected a finite number, got {val!r}')
-            rest.append(float(val))
-        rest = tuple(rest)
-    model = Model(name=name, q_names=tuple(coords), v_names=tuple(coords), u_names=tuple(inputs),
-                  output_names=tuple(outputs), parameters=tuple(params), equations=equations,
-                  nominal=nominal, description=str(getattr(doc.get('description'), 'value', '')),
-                  rest_outputs=rest)
-    # parse everything now, so that a broken file fails at load with its line
-    s, _ = model.symbols()
-    equations(s)
-    nominal(model.parameter_values())
-    return model
+    if start is None:
+        return None
+    if not isinstance(start, dict) or set(start) != set(outputs):
+        raise _fail(path, lines['start'], f"'start' must give a number for each output ({', '.join(outputs)})")
+    rest = []
+    for o in outputs:
+        val = start[o].value
+        if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val):
+            raise _fail(path, start[o].line, f'start.{o}: expected a finite number, got {val!r}')
+        rest.append(float(val))
+    return tuple(rest)
 
 
 def syms_list(syms: dict, outputs: list[str]) -> list:

@@ -72,16 +72,8 @@ def solve_projection(problem: Problem, traj: Trajectory, options: Options | None
         ctx = np.concatenate([[alpha[0] / h], -(alpha[1:] @ qh) / h, -(alpha[1:] @ vh) / h,
                               traj.derivative(np.array([t]), 0)[0],
                               traj.derivative(np.array([t]), 2)[0], [1 / h ** 2]])
-        yk = y.copy()
-        for it in range(1, options.max_iter + 1):
-            r, J = (a.full() for a in f(yk, ctx, problem.p))
-            counters.residual_evaluations += 1
-            counters.jacobian_evaluations += 1
-            dy = np.linalg.solve(J, -r.ravel())
-            yk = yk + dy
-            if np.max(np.abs(dy) / (options.atol * ascale + options.rtol * np.abs(yk))) <= 1:
-                break
-        else:
+        yk, it = _newton(f, y, ctx, problem.p, options, ascale, counters)
+        if yk is None:
             res = _result(problem, options, 'failed', f'failed at t={t:.6g} s: '
                           f'{STATUS_TEXT[1]}', t, np.array([traj.t0 + j * h for j in range(i)]),
                           np.array(rows), np.array(iters), counters)
@@ -99,3 +91,19 @@ def solve_projection(problem: Problem, traj: Trajectory, options: Options | None
     times = traj.t0 + h * np.arange(steps + 1)
     return _result(problem, options, 'success', f'solved {steps} steps', None, times,
                    np.array(rows), np.array(iters), counters), partitions
+
+
+def _newton(f, y: np.ndarray, ctx: np.ndarray, p, options: Options, ascale: np.ndarray,
+            counters: Counters) -> tuple[np.ndarray | None, int]:
+    """Newton on the projected step from ``y``: (solution, iterations), (None, max_iter) when
+    the update does not fall within the tolerances (``ascale``: the unknowns' scale)."""
+    yk = y.copy()
+    for it in range(1, options.max_iter + 1):
+        r, J = (a.full() for a in f(yk, ctx, p))
+        counters.residual_evaluations += 1
+        counters.jacobian_evaluations += 1
+        dy = np.linalg.solve(J, -r.ravel())
+        yk = yk + dy
+        if np.max(np.abs(dy) / (options.atol * ascale + options.rtol * np.abs(yk))) <= 1:
+            return yk, it
+    return None, options.max_iter

@@ -45,54 +45,15 @@ def check_goal(goal: Goal, output_names: Sequence[str], *, moving_end: bool = Fa
     """The goal with its columns in the model's output order; GoalError if unusable.
     ``moving_end``: the last point may be in motion (a vehicle; accelerations 0 there)."""
     outputs = tuple(output_names)
-    names = tuple(goal.names)
-    if not names:
-        raise GoalError(f'joint_names is empty (expected the outputs {", ".join(outputs)})')
-    if len(set(names)) != len(names):
-        dup = next(n for n in names if names.count(n) > 1)
-        raise GoalError(f'joint_names lists {dup!r} twice')
-    if set(names) != set(outputs):
-        raise GoalError(f'joint_names [{", ".join(names)}] are not the outputs of the model '
-                        f'[{", ".join(outputs)}]')
-    t = np.asarray(goal.time_from_start, dtype=float).ravel()
-    if t.size == 0:
-        raise GoalError('the goal has no points')
+    names = _checked_names(goal.names, outputs)
+    t = _checked_times(goal.time_from_start)
     order = [names.index(n) for n in outputs]
-    cols = {}
-    for what in ('positions', 'velocities', 'accelerations'):
-        arr = getattr(goal, what)
-        if arr is None:
-            cols[what] = None
-            continue
-        arr = np.asarray(arr, dtype=float)
-        if arr.shape != (t.size, len(names)):
-            raise GoalError(f'{what} has shape {arr.shape}, expected ({t.size}, {len(names)}) '
-                            '(one value per joint name and point)')
-        bad = np.argwhere(~np.isfinite(arr))
-        if bad.size:
-            i, j = bad[0]
-            raise GoalError(f'point {i}: {what} of {names[j]!r} is {arr[i, j]} (not finite)')
-        big = np.argwhere(np.abs(arr) > MAX_OUTPUT_VALUE)
-        if big.size:
-            i, j = big[0]
-            raise GoalError(f'point {i}: {what} of {names[j]!r} is {arr[i, j]:g}, beyond '
-                            f'+-{MAX_OUTPUT_VALUE:g} (far out of any working range)')
-        cols[what] = arr[:, order]
+    cols = {what: _checked_column(getattr(goal, what), what, t.size, names, order)
+            for what in ('positions', 'velocities', 'accelerations')}
     if cols['positions'] is None:
         raise GoalError('the points have no positions')
     if cols['accelerations'] is not None and cols['velocities'] is None:
         raise GoalError('accelerations given without velocities')
-    if not np.all(np.isfinite(t)):
-        raise GoalError('time_from_start is not finite')
-    if t[0] < 0:
-        raise GoalError(f'time_from_start must not be negative (point 0: {t[0]:g} s)')
-    if t[-1] > MAX_GOAL_TIME:
-        raise GoalError(f'time_from_start {t[-1]:g} s is beyond {MAX_GOAL_TIME:g} s')
-    steps = np.diff(t)
-    if np.any(steps <= 0):
-        i = int(np.flatnonzero(steps <= 0)[0]) + 1
-        raise GoalError(f'time_from_start must be strictly increasing (point {i}: '
-                        f'{t[i]:g} s after {t[i - 1]:g} s)')
     for what in ('accelerations',) if moving_end else ('velocities', 'accelerations'):
         if cols[what] is not None and not _zero_within_rounding(cols[what]):
             if moving_end:
@@ -104,6 +65,61 @@ def check_goal(goal: Goal, output_names: Sequence[str], *, moving_end: bool = Fa
     return Goal(names=outputs, time_from_start=t, positions=cols['positions'],
                 velocities=cols['velocities'], accelerations=cols['accelerations'],
                 start=goal.start)
+
+
+def _checked_names(given: Sequence[str], outputs: tuple[str, ...]) -> tuple[str, ...]:
+    """The goal's joint names: each of the model's outputs once, in any order."""
+    names = tuple(given)
+    if not names:
+        raise GoalError(f'joint_names is empty (expected the outputs {", ".join(outputs)})')
+    if len(set(names)) != len(names):
+        dup = next(n for n in names if names.count(n) > 1)
+        raise GoalError(f'joint_names lists {dup!r} twice')
+    if set(names) != set(outputs):
+        raise GoalError(f'joint_names [{", ".join(names)}] are not the outputs of the model '
+                        f'[{", ".join(outputs)}]')
+    return names
+
+
+def _checked_times(time_from_start) -> np.ndarray:
+    """time_from_start: finite, from 0 or later, strictly increasing, within MAX_GOAL_TIME."""
+    t = np.asarray(time_from_start, dtype=float).ravel()
+    if t.size == 0:
+        raise GoalError('the goal has no points')
+    if not np.all(np.isfinite(t)):
+        raise GoalError('time_from_start is not finite')
+    if t[0] < 0:
+        raise GoalError(f'time_from_start must not be negative (point 0: {t[0]:g} s)')
+    if t[-1] > MAX_GOAL_TIME:
+        raise GoalError(f'time_from_start {t[-1]:g} s is beyond {MAX_GOAL_TIME:g} s')
+    steps = np.diff(t)
+    if np.any(steps <= 0):
+        i = int(np.flatnonzero(steps <= 0)[0]) + 1
+        raise GoalError(f'time_from_start must be strictly increasing (point {i}: '
+                        f'{t[i]:g} s after {t[i - 1]:g} s)')
+    return t
+
+
+def _checked_column(arr, what: str, points: int, names: tuple[str, ...],
+                    order: list[int]) -> np.ndarray | None:
+    """One of positions/velocities/accelerations: a finite value of sane size per joint name
+    and point, its columns put in the model's output order (None when not given)."""
+    if arr is None:
+        return None
+    arr = np.asarray(arr, dtype=float)
+    if arr.shape != (points, len(names)):
+        raise GoalError(f'{what} has shape {arr.shape}, expected ({points}, {len(names)}) '
+                        '(one value per joint name and point)')
+    bad = np.argwhere(~np.isfinite(arr))
+    if bad.size:
+        i, j = bad[0]
+        raise GoalError(f'point {i}: {what} of {names[j]!r} is {arr[i, j]} (not finite)')
+    big = np.argwhere(np.abs(arr) > MAX_OUTPUT_VALUE)
+    if big.size:
+        i, j = big[0]
+        raise GoalError(f'point {i}: {what} of {names[j]!r} is {arr[i, j]:g}, beyond '
+                        f'+-{MAX_OUTPUT_VALUE:g} (far out of any working range)')
+    return arr[:, order]
 
 
 def _zero_within_rounding(column: np.ndarray) -> bool:

@@ -99,6 +99,18 @@ def mujoco_of(model, values=None, *, urdf_path: str = ''):
     spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
     for element in list(spec.geoms) + list(spec.meshes):    # meshes: files never opened
         spec.delete(element)
+    _set_inertias(spec, mech)
+    _add_mechanics(mujoco, spec, mech, path)
+    try:
+        m = spec.compile()
+    except Exception as exc:
+        raise EngineError(f'urdf: {path}: MuJoCo cannot compile it: {_one_line(exc)}') \
+            from None
+    return (m,) + _addresses(m, model, mech['joints'], f'urdf: {path}')
+
+
+def _set_inertias(spec, mech: dict) -> None:
+    """The bodies' masses from the parameters (inertia scaled with them); EPS where zero."""
     for body in spec.bodies[1:]:
         full = np.array(body.fullinertia, dtype=float)
         if not np.isfinite(full[0]):
@@ -110,6 +122,11 @@ def mujoco_of(model, values=None, *, urdf_path: str = ''):
         full[:3] += EPS_INERTIA
         body.fullinertia = full
         body.explicitinertial = True
+
+
+def _add_mechanics(mujoco, spec, mech: dict, path: str) -> None:
+    """Armature, damping, springs (joint or tendon) and motors onto the spec's joints; the
+    URDF's joint ranges and force ranges dropped (see mujoco_of)."""
     joints = {j.name: j for j in spec.joints}
     missing = [jn for jn in mech['joints'] if jn not in joints]
     if missing:
@@ -137,12 +154,6 @@ def mujoco_of(model, values=None, *, urdf_path: str = ''):
     for joint in spec.joints:        # URDF <limit> becomes a range and an actuator force range
         joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE
         joint.actfrclimited = mujoco.mjtLimited.mjLIMITED_FALSE
-    try:
-        m = spec.compile()
-    except Exception as exc:
-        raise EngineError(f'urdf: {path}: MuJoCo cannot compile it: {_one_line(exc)}') \
-            from None
-    return (m,) + _addresses(m, model, mech['joints'], f'urdf: {path}')
 
 
 def mjcf_model(model, path: str):

@@ -222,6 +222,28 @@ class GoalSplicing:
         T = math.sqrt(6.0 * dist / accel)
         return max(self.config.transition_time, self.dt * math.ceil(T / self.dt))
 
+    def _pieces(self, g: Goal, t_s: float, shape: Any, goal_traj: Shifted, d_plan: np.ndarray,
+                transition: float | None, blend_to: float | None) -> tuple[list, list]:
+        """The new plan's pieces from ``t_s`` (and their start times): the goal alone when it
+        continues the plan; else a Join from the plan's derivatives ``d_plan`` to the goal,
+        at ``blend_to`` or at its first point."""
+        if transition == 0.0:               # continues the plan: no bridge
+            return [t_s], [goal_traj]
+        if blend_to is not None:
+            return [t_s, blend_to], [Join(t_s, d_plan, blend_to,
+                                          derivatives_at(goal_traj, blend_to, JOIN_ORDER)),
+                                     goal_traj]
+        d_goal = np.zeros_like(d_plan)
+        if len(g.time_from_start) == 1 or rest_at(shape, shape.t0):
+            # to rest there (to the 8th derivative; a goal that leaves rest joins it
+            # C4, as at a start): its 5th..8th derivatives at the start are those of its
+            # departure, which a Join would carry back over the whole transition as
+            # swings of the inputs before the goal has begun
+            d_goal[0] = g.positions[0]
+        else:
+            d_goal[:] = derivatives_at(shape, shape.t0, JOIN_ORDER)
+        return [t_s, goal_traj.t0], [Join(t_s, d_plan, goal_traj.t0, d_goal), goal_traj]
+
     def _try(self, g: Goal, t_s: float, k_s: int, shape: Any, d_plan: np.ndarray, *,
              shift: float, transition: float | None, notes: list[str],
              blend_to: float | None = None, commit: bool = True) -> GoalReport:
@@ -232,24 +254,7 @@ class GoalSplicing:
         goal_traj = Shifted(shape, shift)
         t_first = goal_traj.t0
         t_end = t_first if single else goal_traj.t_end
-        if transition == 0.0:               # continues the plan: no bridge
-            starts, pieces = [t_s], [goal_traj]
-        elif blend_to is not None:
-            starts = [t_s, blend_to]
-            pieces = [Join(t_s, d_plan, blend_to, derivatives_at(goal_traj, blend_to,
-                                                                 JOIN_ORDER)), goal_traj]
-        else:
-            d_goal = np.zeros_like(d_plan)
-            if single or rest_at(shape, shape.t0):
-                # to rest there (to the 8th derivative; a goal that leaves rest joins it
-                # C4, as at a start): its 5th..8th derivatives at the start are those of its
-                # departure, which a Join would carry back over the whole transition as
-                # swings of the inputs before the goal has begun
-                d_goal[0] = g.positions[0]
-            else:
-                d_goal[:] = derivatives_at(shape, shape.t0, JOIN_ORDER)
-            starts = [t_s, t_first]
-            pieces = [Join(t_s, d_plan, t_first, d_goal), goal_traj]
+        starts, pieces = self._pieces(g, t_s, shape, goal_traj, d_plan, transition, blend_to)
         # the end's rates from the shape itself (the shifted time may round past its end)
         d_end = derivatives_at(shape, shape.t0 if single else shape.t_end, 1)
         if moving(d_end[1], d_end[0]):           # ends in motion: continued straight

@@ -120,68 +120,25 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _send(args, names, t, y, yd, ydd, stop) -> int:
-    from rclpy.duration import Duration
+    """Publish the goal, wait for the feedforward's answer; the command's exit status."""
     from rclpy.node import Node
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-    from diagnostic_msgs.msg import DiagnosticArray
-    from trajectory_msgs.msg import JointTrajectory
 
     from . import messages as msgs
+    msg = msgs.goal_msg(names, t, y, yd, ydd,
+                        stamp_ns_=0 if args.at is None else int(round(args.at * 1e9)))
+    msg.header.frame_id = f'{msgs.SEND_ID}{uuid.uuid4().hex}'
     node = Node('goal')
     try:
-        qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        pub = node.create_publisher(JointTrajectory, args.topic, qos)
-        answer: dict[str, str] = {}
-        sent = []
-        msg = msgs.goal_msg(names, t, y, yd, ydd,
-                            stamp_ns_=0 if args.at is None else int(round(args.at * 1e9)))
-        msg.header.frame_id = f'{msgs.SEND_ID}{uuid.uuid4().hex}'
-        digest = msgs.goal_digest(msg)      # (of the content: the send id is not in it)
-
-        def on_status(status):
-            values = msgs.status_values(status)
-            if sent and values.get('goal') == digest and values.get('goal_status') in ('accepted',
-                                                                              'refused'):
-                answer.update(values)
-
-        # the feedforward's (latched) status names the goal once it has taken or refused it
-        node.create_subscription(DiagnosticArray, 'feedforward/status', on_status,
-                                 QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE,
-                                            durability=DurabilityPolicy.TRANSIENT_LOCAL))
-        from rclpy.executors import SingleThreadedExecutor
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-
-        def spin_until(seconds: float, done) -> bool:
-            end = time.monotonic() + seconds
-            while time.monotonic() < end and not stop.requested:
-                if done():
-                    return True
-                executor.spin_once(timeout_sec=min(0.05, max(end - time.monotonic(), 0.0)))
-            return done()
-
+        sender = _Sender(node, args.topic, msgs.goal_digest(msg), stop)
         deadline = time.monotonic() + args.timeout
-        if not spin_until(args.timeout, lambda: _matched(node, pub)):
-            print(f'{PROG}: no feedforward subscribed to {pub.topic_name} within '
+        if not sender.spin_until(args.timeout, sender.matched):
+            print(f'{PROG}: no feedforward subscribed to {sender.pub.topic_name} within '
                   f'{args.timeout:g} s (is it running, in this ROS_DOMAIN_ID?)', file=sys.stderr)
             return 1
-        # discovery is not symmetric: give the subscriber time to match this publisher too
-        # (should it still miss the sample, it is sent again below)
-        spin_until(MATCH_SETTLE, lambda: False)
-        pub.publish(msg)
-        sent.append(time.monotonic())
-        pub.wait_for_all_acked(Duration(seconds=max(1.0, deadline - time.monotonic())))
-        print(f'{PROG}: sent goal {digest} ({len(t)} points, {t[-1]:g} s) to '
-              f'{pub.topic_name}', file=sys.stderr)
+        sender.deliver(msg, deadline, f'({len(t)} points, {t[-1]:g} s)')
         wait = max(deadline - time.monotonic(), 1.0) if args.wait else args.linger
-        end = time.monotonic() + wait
-        while not spin_until(min(RESEND_S, end - time.monotonic()), lambda: bool(answer)) \
-                and len(sent) <= RESENDS and time.monotonic() < end:
-            print(f'{PROG}: no answer yet: sending goal {digest} again', file=sys.stderr)
-            pub.publish(msg)
-            sent.append(time.monotonic())
-        if not spin_until(end - time.monotonic(), lambda: bool(answer)):
+        answer = sender.answer_within(msg, wait)
+        if not answer:
             if args.wait:
                 print(f'{PROG}: no answer from the feedforward within {args.timeout:g} s',
                       file=sys.stderr)
@@ -191,7 +148,70 @@ def _send(args, names, t, y, yd, ydd, stop) -> int:
         accepted = answer.get('goal_status') == 'accepted'
         print(f'{PROG}: {"accepted" if accepted else "refused"}: '
               f'{answer.get("goal_note", "")}', file=sys.stderr, flush=True)
-        spin_until(args.linger, lambda: False)     # for late latched readers (recorders)
+        sender.spin_until(args.linger, lambda: False)     # for late latched readers (recorders)
         return 0 if accepted else 1
     finally:
         node.destroy_node()
+
+
+class _Sender:
+    """The goal's publisher and the subscription to the feedforward's (latched) status,
+    which names the goal by its digest once it has taken or refused it."""
+
+    def __init__(self, node, topic: str, digest: str, stop) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from trajectory_msgs.msg import JointTrajectory
+        self.node, self.digest, self.stop = node, digest, stop
+        latched = dict(reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.pub = node.create_publisher(JointTrajectory, topic, QoSProfile(depth=1, **latched))
+        node.create_subscription(DiagnosticArray, 'feedforward/status', self._on_status,
+                                 QoSProfile(depth=5, **latched))
+        self.answer: dict[str, str] = {}
+        self.sent: list[float] = []
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(node)
+
+    def _on_status(self, status) -> None:
+        from . import messages as msgs
+        values = msgs.status_values(status)
+        if self.sent and values.get('goal') == self.digest \
+                and values.get('goal_status') in ('accepted', 'refused'):
+            self.answer.update(values)
+
+    def matched(self) -> bool:
+        return _matched(self.node, self.pub)
+
+    def spin_until(self, seconds: float, done) -> bool:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end and not self.stop.requested:
+            if done():
+                return True
+            self.executor.spin_once(timeout_sec=min(0.05, max(end - time.monotonic(), 0.0)))
+        return done()
+
+    def publish(self, msg) -> None:
+        self.pub.publish(msg)
+        self.sent.append(time.monotonic())
+
+    def deliver(self, msg, deadline: float, what: str) -> None:
+        """Publish once the subscriber has had time to match this publisher too (discovery is
+        not symmetric; should it still miss the sample, answer_within sends it again)."""
+        from rclpy.duration import Duration
+        self.spin_until(MATCH_SETTLE, lambda: False)
+        self.publish(msg)
+        self.pub.wait_for_all_acked(Duration(seconds=max(1.0, deadline - time.monotonic())))
+        print(f'{PROG}: sent goal {self.digest} {what} to {self.pub.topic_name}', file=sys.stderr)
+
+    def answer_within(self, msg, wait: float) -> dict[str, str]:
+        """The feedforward's answer within ``wait`` seconds ({} if none), sending the goal
+        again every RESEND_S without one, at most RESENDS times."""
+        end = time.monotonic() + wait
+        while not self.spin_until(min(RESEND_S, end - time.monotonic()), lambda: bool(self.answer)) \
+                and len(self.sent) <= RESENDS and time.monotonic() < end:
+            print(f'{PROG}: no answer yet: sending goal {self.digest} again', file=sys.stderr)
+            self.publish(msg)
+        self.spin_until(end - time.monotonic(), lambda: bool(self.answer))
+        return self.answer
