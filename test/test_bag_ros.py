@@ -519,12 +519,13 @@ def test_replay_clock_publishes_the_bag_time(tmp_path, procs):
     assert ns == sorted(ns) and start <= ns[0] and ns[-1] <= end + 100_000_000
 
 
-# --- full disk (small_disk: conftest.py) -------------------------------------------------
+# --- full disk (small_disk: conftest.py, a tmpfs and a file size limit) ----------------
 
 def test_a_full_disk_ends_the_recording_with_one_line_and_keeps_the_bag(tmp_path, procs,
                                                                        small_disk):
-    rec, bag = start_recorder(procs, tmp_path, 'control', '-o', str(small_disk / 'f.mcap'),
-                              '--flush-period', '0.05')
+    rec, bag = start_recorder(procs, tmp_path, 'control', '-o',
+                              str(small_disk.path / 'f.mcap'), '--flush-period', '0.05')
+    small_disk.limit(rec.pid)
     start_publisher(procs, tmp_path, topics=[['control', 'joint_state']], count=200,
                     period=0.005, extra=1000, ack=1.0)
     assert ended(rec, 30) == 1

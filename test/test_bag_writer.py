@@ -213,57 +213,72 @@ def test_reading_a_bag_without_summary_names_recover(tmp_path):
         BagReader(tmp_path / 'killed.mcap')
 
 
-# --- full disk (small_disk: conftest.py) ------------------------------------------------
+# --- full disk (small_disk: conftest.py, a tmpfs and a file size limit) ------------------
 
 def test_a_full_disk_raises_once_and_keeps_what_was_written(small_disk):
-    writer = BagWriter(small_disk / 'full.mcap', options=WriterOptions(flush_messages=5))
-    cid = writer.add_topic(Topic('/control', JOINT_STATE))
-    big = encode_joint_state(T0, ['a'], [1.0] * 1000)      # about 8 KB
-    written = 0
-    with pytest.raises(DiskFullError, match='disk full'):
-        for i in range(1000):
-            writer.write(cid, big, T0 + i * MS)
-            written += 1
-    kept = writer.message_count
-    assert 0 < kept <= written
-    writer.close()      # the space kept in reserve is enough to finish the file
+    bag = small_disk.path / 'full.mcap'
+    with small_disk.applied():
+        writer = BagWriter(bag, options=WriterOptions(flush_messages=5))
+        cid = writer.add_topic(Topic('/control', JOINT_STATE))
+        big = encode_joint_state(T0, ['a'], [1.0] * 1000)      # about 8 KB
+        written = 0
+        with pytest.raises(DiskFullError, match='disk full'):
+            for i in range(1000):
+                writer.write(cid, big, T0 + i * MS)
+                written += 1
+        kept = writer.message_count
+        writer.close()      # the space kept in reserve is enough to finish the file
+    assert 0 < kept <= written < 1000
     assert writer.complete
-    assert len(mcap_messages(small_disk / 'full.mcap')) == kept
-    with BagReader(small_disk / 'full.mcap') as reader:
+    assert len(mcap_messages(bag)) == kept
+    with BagReader(bag) as reader:
         assert reader.message_count == kept
 
 
 def test_a_full_disk_in_the_last_flush_still_finishes_the_bag(small_disk):
-    writer = BagWriter(small_disk / 'full.mcap',        # nothing flushed before close
-                       options=WriterOptions(flush_messages=10**9, flush_period=1e9,
-                                             chunk_size=10**9))
-    cid = writer.add_topic(Topic('/control', JOINT_STATE))
-    big = encode_joint_state(T0, ['a'], [1.0] * 1000)
-    for i in range(40):                                 # about 320 KB: more than the disk
-        writer.write(cid, big, T0 + i * MS)
-    with pytest.raises(DiskFullError, match='kept the 0 messages'):
-        writer.close()
+    bag = small_disk.path / 'full.mcap'
+    with small_disk.applied():
+        writer = BagWriter(bag,        # nothing flushed before close
+                           options=WriterOptions(flush_messages=10**9, flush_period=1e9,
+                                                 chunk_size=10**9))
+        cid = writer.add_topic(Topic('/control', JOINT_STATE))
+        big = encode_joint_state(T0, ['a'], [1.0] * 1000)
+        for i in range(40):                                 # about 320 KB: more than the disk
+            writer.write(cid, big, T0 + i * MS)
+        with pytest.raises(DiskFullError, match='kept the 0 messages'):
+            writer.close()
     assert writer.complete and writer.lost == 40
-    with BagReader(small_disk / 'full.mcap') as reader:
+    with BagReader(bag) as reader:
         assert reader.message_count == 0 and set(reader.topics) == {'/control'}
 
 
 def test_without_room_kept_a_full_disk_leaves_the_complete_chunks_for_recover(
         small_disk, monkeypatch, tmp_path):
-    """Where fallocate is missing: the file ends at the last complete chunk."""
+    """Where fallocate is missing: on a full disk the file ends at the last complete chunk;
+    under a file size limit, known before any write, the room is kept below it all the same
+    and the bag is finished."""
     import ul_inverse.bag.bagfile as bagfile
     monkeypatch.setattr(bagfile, '_fallocate', lambda: None)
-    writer = BagWriter(small_disk / 'full.mcap', options=WriterOptions(flush_messages=5))
-    cid = writer.add_topic(Topic('/control', JOINT_STATE))
-    big = encode_joint_state(T0, ['a'], [1.0] * 1000)
-    with pytest.raises(DiskFullError, match='disk full'):
-        for i in range(1000):
-            writer.write(cid, big, T0 + i * MS)
-    kept = writer.message_count
-    with pytest.raises(DiskFullError):
-        writer.close()
-    assert not writer.complete and kept > 0
-    result = recover(small_disk / 'full.mcap', tmp_path / 'fixed.mcap')
+    bag = small_disk.path / 'full.mcap'
+    with small_disk.applied():
+        writer = BagWriter(bag, options=WriterOptions(flush_messages=5))
+        cid = writer.add_topic(Topic('/control', JOINT_STATE))
+        big = encode_joint_state(T0, ['a'], [1.0] * 1000)
+        with pytest.raises(DiskFullError, match='disk full'):
+            for i in range(1000):
+                writer.write(cid, big, T0 + i * MS)
+        kept = writer.message_count
+        if small_disk.kind == 'file_size_limit':
+            writer.close()
+        else:
+            with pytest.raises(DiskFullError):
+                writer.close()
+    assert kept > 0
+    if small_disk.kind == 'file_size_limit':
+        assert writer.complete and len(mcap_messages(bag)) == kept
+        return
+    assert not writer.complete
+    result = recover(bag, tmp_path / 'fixed.mcap')
     assert result.messages == kept and result.read_bytes == result.source_bytes
     assert 'no summary' in result.stopped
 
@@ -302,12 +317,8 @@ def test_chunk_and_message_indexes_point_at_the_records_they_name(tmp_path):
 
 
 def test_a_disk_too_full_for_the_header_leaves_no_file(small_disk):
-    with open(small_disk / 'filler', 'wb', buffering=0) as f:
-        try:
-            while f.write(b'\0' * 4096):
-                pass
-        except OSError:         # the disk is full now
-            pass
-    with pytest.raises(DiskFullError, match='disk full'):
-        BagWriter(small_disk / 'x.mcap')
-    assert not (small_disk / 'x.mcap').exists()
+    with small_disk.applied():
+        small_disk.fill()
+        with pytest.raises(DiskFullError, match='disk full'):
+            BagWriter(small_disk.path / 'x.mcap')
+    assert not (small_disk.path / 'x.mcap').exists()

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import errno
 import functools
+import math
 import os
 import time
 from pathlib import Path
@@ -83,6 +84,17 @@ def _fallocate() -> tuple[Callable[..., int], Any] | None:
     return fallocate, ctypes
 
 
+def _file_size_limit() -> float:
+    """The size a file of this process may grow to (RLIMIT_FSIZE; read each time, as it may
+    be changed from outside while the process runs)."""
+    try:
+        import resource
+    except ImportError:         # not on POSIX
+        return math.inf
+    soft = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+    return math.inf if soft == resource.RLIM_INFINITY else soft
+
+
 class BagFile:
     """The bag file as mcap's output stream (``write``, ``tell``, ``flush``), with what
     mcap leaves to its stream:
@@ -128,8 +140,12 @@ class BagFile:
 
     def reserve(self, length: int) -> None:
         """Have ``length`` bytes from the end of the file allocated; OSError(ENOSPC) if the
-        disk is full."""
+        disk is full, OSError(EFBIG) if the file may not grow that far (the process's
+        RLIMIT_FSIZE: allocating with KEEP_SIZE does not check it, writing into the room
+        would; a file system's own size limit, FAT's 4 GiB, is checked by fallocate)."""
         end = self.offset + length
+        if end > _file_size_limit():
+            raise OSError(errno.EFBIG, os.strerror(errno.EFBIG))
         if self._fallocate is None or end <= self.reserved:
             return
         fallocate, ctypes = self._fallocate
