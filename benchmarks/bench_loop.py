@@ -58,7 +58,6 @@ def baseline_phase(loop: Loop, seconds: float, rate: float) -> dict:
 
 
 def main(argv) -> int:
-    import psutil
     parser = argparse.ArgumentParser(prog='benchmarks/loop')
     parser.add_argument('--seconds', type=float, default=60.0, help='the loop phase [s]')
     parser.add_argument('--baseline-seconds', type=float, default=None,
@@ -66,13 +65,21 @@ def main(argv) -> int:
     parser.add_argument('--rate', type=float, default=200.0, help='control rate [Hz]')
     parser.add_argument('--system', default='overhead_crane', choices=sorted(GOALS))
     args = parser.parse_args(argv)
-    period = 1.0 / args.rate
-    base_s = args.baseline_seconds or min(args.seconds, 30.0)
     folder = Path(tempfile.mkdtemp(prefix='ul_inverse-bench-loop-'))
     bag = folder / 'loop.mcap'
+    base_s = args.baseline_seconds or min(args.seconds, 30.0)
+    phases = run_phases(args, folder, bag, base_s)
+    print(json.dumps(report(args, bag, base_s, phases), indent=2))
+    return 0
+
+
+def run_phases(args, folder: Path, bag: Path, base_s: float) -> dict:
+    """Both phases with the plant and the recorder running throughout: the baseline
+    probe's figures, then the loop's goals sent, its length, CPU shares and RSS samples."""
+    import psutil
     ff = {'system': args.system, 'publish_rate': args.rate, 'replan_period': 0.1,
           'horizon': 2.0}
-    pl = {'system': args.system, 'sim_time': False, 'step_period': period}
+    pl = {'system': args.system, 'sim_time': False, 'step_period': 1.0 / args.rate}
     memory, cpu = [], {}
     with Loop(folder / 'logs') as loop:
         loop.start('recorder', ['record', '-o', str(bag), 'control', 'probe', 'joint_states'])
@@ -84,11 +91,10 @@ def main(argv) -> int:
         loop.start('feedforward', ['feedforward', *ros_args(ff)])
         if not loop.wait_for_log('feedforward', 'holding', 60):
             raise SystemExit('feedforward did not start:\n' + loop.tail('feedforward'))
-        ffp = psutil.Process(loop.procs['feedforward'].pid)
-        plp = psutil.Process(loop.procs['plant'].pid)
+        procs = {n: psutil.Process(loop.procs[n].pid) for n in ('feedforward', 'plant')}
         time.sleep(2.0)
         t0 = time.monotonic()
-        c0 = {n: p.cpu_times() for n, p in (('feedforward', ffp), ('plant', plp))}
+        c0 = {n: p.cpu_times() for n, p in procs.items()}
         next_goal, k = t0, 0
         while time.monotonic() - t0 < args.seconds:
             now = time.monotonic()
@@ -98,36 +104,40 @@ def main(argv) -> int:
                                         '--duration', '6.0'])
                 k += 1
                 next_goal = now + 8.0
-            memory.append((now - t0, ffp.memory_info().rss / 2 ** 20))
+            memory.append((now - t0, procs['feedforward'].memory_info().rss / 2 ** 20))
             time.sleep(0.5)
         elapsed = time.monotonic() - t0
-        for n, p in (('feedforward', ffp), ('plant', plp)):
+        for n, p in procs.items():
             c = p.cpu_times()
             cpu[n] = (c.user + c.system - c0[n].user - c0[n].system) / elapsed
         loop.stop_all()
+    return {'baseline': base, 'goals': k, 'elapsed': elapsed, 'cpu': cpu, 'memory': memory}
+
+
+def report(args, bag: Path, base_s: float, phases: dict) -> dict:
+    """The benchmark's JSON: both jitters from the bag, side by side, and their ratio."""
+    period = 1.0 / args.rate
     recv, stamps = read_bag(bag, 'control')
     sel = recv >= recv[0] + 2.0 if len(recv) else recv.astype(bool)   # past its start-up
     p_recv, p_stamps = read_bag(bag, 'probe')
     ff_stamps, base_stamps = jitter(stamps[sel], period), jitter(p_stamps, period)
-    mem = np.array(memory)
+    mem = np.array(phases['memory'])
     quarter = max(len(mem) // 4, 1)
     first, last = float(np.mean(mem[:quarter, 1])), float(np.mean(mem[-quarter:, 1]))
     ratio = ff_stamps.get('p99_ms', np.nan) / base_stamps['p99_ms'] \
         if base_stamps.get('p99_ms') else None
-    doc = {
-        'system': args.system, 'rate_hz': args.rate, 'seconds': elapsed,
-        'baseline_seconds': base_s, 'goals_sent': k,
-        'cpu_share_of_one_core': cpu,
+    return {
+        'system': args.system, 'rate_hz': args.rate, 'seconds': phases['elapsed'],
+        'baseline_seconds': base_s, 'goals_sent': phases['goals'],
+        'cpu_share_of_one_core': phases['cpu'],
         'control_jitter_stamps': ff_stamps,
         'control_jitter_receive': jitter(recv[sel], period),
         'baseline_same_load_stamps': base_stamps,
         'baseline_same_load_receive': jitter(p_recv, period),
-        'baseline_probe_callbacks': base,
+        'baseline_probe_callbacks': phases['baseline'],
         'p99_ratio_feedforward_to_baseline': ratio,
         'target_p99_ms': max(2.0, 2.0 * base_stamps.get('p99_ms', 0.0)),
         'feedforward_rss_mb': {'first_quarter': first, 'last_quarter': last,
                                'growth_percent': 100 * (last - first) / first},
         'bag': str(bag),
     }
-    print(json.dumps(doc, indent=2))
-    return 0

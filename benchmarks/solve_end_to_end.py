@@ -98,49 +98,21 @@ def main(argv=None) -> int:
         trees['baseline'] = (args.baseline, out_base)
     extra = {'this_mcap': (None, out_mcap, None), 'floor': (None, None, FLOOR)}
     runs = {**{k: (tree, target, None) for k, (tree, target) in trees.items()}, **extra}
-    for tree, target, command in runs.values():
-        run_once(traj, target, tree, command)   # warm-up: kernel cache, page cache
-    walls, cpus = {name: [] for name in runs}, {name: [] for name in runs}
-    summary = {}
-    for _ in range(args.runs):
-        for name, (tree, target, command) in runs.items():
-            wall, cpu, summary[name] = run_once(traj, target, tree, command)
-            walls[name].append(wall)
-            cpus[name].append(cpu)
+    walls, cpus, summary = timings(runs, args.runs, traj)
     doc = {'command': f'{CLI} solve overhead_crane --trajectory X.csv --out out.csv',
            'trajectory_rows': rows, 'motion_s': DURATION}
     for name, (tree, target) in trees.items():
         with open(target) as f:
             out_rows = sum(1 for _ in f) - 1
-        w = walls[name]
-        doc[name] = {
-            'tree': os.path.abspath(tree) if tree else ROOT, 'result_rows': out_rows,
-            'wall_s': w, 'wall_best_s': min(w), 'wall_median_s': statistics.median(w),
-            'x_real_time_best': DURATION / min(w),
-            'x_real_time_median': DURATION / statistics.median(w),
-            # on a loaded machine the wall time waits for a core; CPU time does not
-            'cpu_s': cpus[name], 'cpu_best_s': min(cpus[name]),
-            'x_real_time_cpu_best': DURATION / min(cpus[name]),
-            'solver_summary': summary[name]}
+        doc[name] = {'tree': os.path.abspath(tree) if tree else ROOT, 'result_rows': out_rows,
+                     **figures(walls[name], cpus[name]), 'solver_summary': summary[name]}
     for name, (_, target, command) in extra.items():
-        w, c = walls[name], cpus[name]
         doc[name] = {'command': ' '.join(command) if command else
                      f'{CLI} solve overhead_crane --trajectory X.csv --out out.mcap',
-                     'wall_s': w, 'wall_best_s': min(w), 'wall_median_s': statistics.median(w),
-                     'x_real_time_best': DURATION / min(w),
-                     'x_real_time_median': DURATION / statistics.median(w),
-                     'cpu_s': c, 'cpu_best_s': min(c),
-                     'x_real_time_cpu_best': DURATION / min(c)}
+                     **figures(walls[name], cpus[name])}
     doc['this']['share_of_floor_cpu'] = doc['floor']['cpu_best_s'] / doc['this']['cpu_best_s']
     if args.baseline:
-        a, b = (np.loadtxt(p, delimiter=',', skiprows=1) for p in (out, out_base))
-        doc['speedup_best'] = doc['baseline']['wall_best_s'] / doc['this']['wall_best_s']
-        doc['speedup_median'] = doc['baseline']['wall_median_s'] / doc['this']['wall_median_s']
-        doc['speedup_cpu_best'] = doc['baseline']['cpu_best_s'] / doc['this']['cpu_best_s']
-        doc['outputs'] = {'same_shape': a.shape == b.shape,
-                          'identical': bool(a.shape == b.shape and np.array_equal(a, b)),
-                          'max_abs_diff': float(np.max(np.abs(a - b))) if a.shape == b.shape
-                          else None}
+        doc.update(compared(doc, out, out_base))
     doc['folder'] = folder if args.keep else None
     doc['load_average'] = os.getloadavg()
     print(json.dumps(doc, indent=2))
@@ -150,6 +122,43 @@ def main(argv=None) -> int:
                 os.remove(p)
         os.rmdir(folder)
     return 0
+
+
+def timings(runs: dict, repeats: int, traj: str) -> tuple[dict, dict, dict]:
+    """Each run's wall and CPU times over ``repeats`` rounds (after a warm-up of each: the
+    kernel cache, the page cache), interleaved so that load hits them alike; and the
+    solver's summary line of each."""
+    for tree, target, command in runs.values():
+        run_once(traj, target, tree, command)
+    walls, cpus = {name: [] for name in runs}, {name: [] for name in runs}
+    summary = {}
+    for _ in range(repeats):
+        for name, (tree, target, command) in runs.items():
+            wall, cpu, summary[name] = run_once(traj, target, tree, command)
+            walls[name].append(wall)
+            cpus[name].append(cpu)
+    return walls, cpus, summary
+
+
+def figures(w: list[float], c: list[float]) -> dict:
+    """Wall and CPU times, best and median, and as multiples of real time (on a loaded
+    machine the wall time waits for a core; CPU time does not)."""
+    return {'wall_s': w, 'wall_best_s': min(w), 'wall_median_s': statistics.median(w),
+            'x_real_time_best': DURATION / min(w),
+            'x_real_time_median': DURATION / statistics.median(w),
+            'cpu_s': c, 'cpu_best_s': min(c), 'x_real_time_cpu_best': DURATION / min(c)}
+
+
+def compared(doc: dict, out: str, out_base: str) -> dict:
+    """This tree against the baseline tree: speed-ups, and whether the outputs are equal."""
+    a, b = (np.loadtxt(p, delimiter=',', skiprows=1) for p in (out, out_base))
+    return {'speedup_best': doc['baseline']['wall_best_s'] / doc['this']['wall_best_s'],
+            'speedup_median': doc['baseline']['wall_median_s'] / doc['this']['wall_median_s'],
+            'speedup_cpu_best': doc['baseline']['cpu_best_s'] / doc['this']['cpu_best_s'],
+            'outputs': {'same_shape': a.shape == b.shape,
+                        'identical': bool(a.shape == b.shape and np.array_equal(a, b)),
+                        'max_abs_diff': float(np.max(np.abs(a - b))) if a.shape == b.shape
+                        else None}}
 
 
 if __name__ == '__main__':
