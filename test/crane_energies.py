@@ -19,22 +19,25 @@ ROTARY = dict(J_b=500.0, m_t=10.0, m=100.0, J_w=0.1, rho=0.1)
 
 
 def _rope(q):
-    l, th1, th2 = q[2], q[3], q[4]
-    return l * np.array([np.sin(th1) * np.cos(th2), np.sin(th2), -np.cos(th1) * np.cos(th2)])
+    l, th1, th2 = q[..., 2], q[..., 3], q[..., 4]
+    return l[..., None] * np.stack([np.sin(th1) * np.cos(th2), np.sin(th2),
+                                    -np.cos(th1) * np.cos(th2)], axis=-1)
 
 
 def overhead_payload(q):
     """x = s1 + l sin th1 cos th2, y = s2 + l sin th2, z = -l cos th1 cos th2."""
-    return np.array([q[0], q[1], 0.0 * q[0]]) + _rope(q)
+    return np.stack([q[..., 0], q[..., 1], np.zeros_like(q[..., 0])], axis=-1) + _rope(q)
 
 
 def rotary_payload(q):
     """r = s e_r + l (sin th1 cos th2 e_r + sin th2 e_t - cos th1 cos th2 e_z)."""
-    phi, s = q[0], q[1]
-    er = np.array([np.cos(phi), np.sin(phi), 0.0 * phi])
-    et = np.array([-np.sin(phi), np.cos(phi), 0.0 * phi])
+    phi, s = q[..., 0], q[..., 1]
+    zero = np.zeros_like(phi)
+    er = np.stack([np.cos(phi), np.sin(phi), zero], axis=-1)
+    et = np.stack([-np.sin(phi), np.cos(phi), zero], axis=-1)
     c = _rope(q)
-    return s * er + c[0] * er + c[1] * et + np.array([0.0 * phi, 0.0 * phi, c[2]])
+    return ((s + c[..., 0])[..., None] * er + c[..., 1:2] * et
+            + np.stack([zero, zero, c[..., 2]], axis=-1))
 
 
 def _velocity(position, q, v):
@@ -43,6 +46,9 @@ def _velocity(position, q, v):
 
 
 class Crane:
+    """T, V, M, Q and q'' of a crane; q, v, u of shape (5,), (5,), (3,) or, for N states at
+    once, (N, 5), (N, 5), (N, 3) (the results then have the leading N too)."""
+
     def __init__(self, system, params=None):
         self.system = system
         if system == 'overhead_crane':
@@ -54,37 +60,43 @@ class Crane:
 
     def kinetic(self, q, v):
         p = self.p
+        q, v = np.broadcast_arrays(q, v)
         r_dot = _velocity(self.payload, q, v)
-        drum = 0.5 * (p['J_w'] / p['rho'] ** 2) * v[2] ** 2
+        drum = 0.5 * (p['J_w'] / p['rho'] ** 2) * v[..., 2] ** 2
         if self.system == 'overhead_crane':
-            machine = 0.5 * (p['m_g'] + p['m_t']) * v[0] ** 2 + 0.5 * p['m_t'] * v[1] ** 2
+            machine = 0.5 * (p['m_g'] + p['m_t']) * v[..., 0] ** 2 + 0.5 * p['m_t'] * v[..., 1] ** 2
         else:        # the trolley at p = s e_r: |p'|^2 = s'^2 + s^2 phi'^2
-            machine = 0.5 * p['J_b'] * v[0] ** 2 + 0.5 * p['m_t'] * (v[1] ** 2 +
-                                                                     (q[1] * v[0]) ** 2)
-        return machine + drum + 0.5 * p['m'] * r_dot @ r_dot
+            machine = 0.5 * p['J_b'] * v[..., 0] ** 2 + 0.5 * p['m_t'] * (
+                v[..., 1] ** 2 + (q[..., 1] * v[..., 0]) ** 2)
+        return machine + drum + 0.5 * p['m'] * np.sum(r_dot * r_dot, axis=-1)
 
     def potential(self, q):
-        return self.p['m'] * G * self.payload(q)[2]
+        return self.p['m'] * G * self.payload(q)[..., 2]
 
     def mass_matrix(self, q):
+        q = np.asarray(q, dtype=float)
         n, E = 5, np.eye(5)
         Ti = [self.kinetic(q, E[i]) for i in range(n)]
-        M = np.empty((n, n))
+        M = np.empty(q.shape[:-1] + (n, n))
         for i in range(n):
-            M[i, i] = 2 * Ti[i]
+            M[..., i, i] = 2 * Ti[i]
             for j in range(i + 1, n):
-                M[i, j] = M[j, i] = self.kinetic(q, E[i] + E[j]) - Ti[i] - Ti[j]
+                M[..., i, j] = M[..., j, i] = self.kinetic(q, E[i] + E[j]) - Ti[i] - Ti[j]
         return M
 
     def forces(self, q, v, u):
+        q, v, u = (np.asarray(x, dtype=float) for x in (q, v, u))
         E = np.eye(5)
-        dT = np.array([(self.kinetic(q + H * e, v) - self.kinetic(q - H * e, v)) / (2 * H)
-                       for e in E])
-        dV = np.array([(self.potential(q + H * e) - self.potential(q - H * e)) / (2 * H)
-                       for e in E])
-        Mv_dot = (self.mass_matrix(q + H * v) - self.mass_matrix(q - H * v)) @ v / (2 * H)
-        Bu = np.array([u[0], u[1], -u[2] / self.p['rho'], 0.0, 0.0])
+        dT = np.stack([(self.kinetic(q + H * e, v) - self.kinetic(q - H * e, v)) / (2 * H)
+                       for e in E], axis=-1)
+        dV = np.stack([(self.potential(q + H * e) - self.potential(q - H * e)) / (2 * H)
+                       for e in E], axis=-1)
+        dM = self.mass_matrix(q + H * v) - self.mass_matrix(q - H * v)
+        Mv_dot = np.einsum('...ij,...j->...i', dM, v) / (2 * H)
+        zero = np.zeros_like(u[..., 0])
+        Bu = np.stack([u[..., 0], u[..., 1], -u[..., 2] / self.p['rho'], zero, zero], axis=-1)
         return dT - Mv_dot - dV + Bu
 
     def accel(self, q, v, u):
-        return np.linalg.solve(self.mass_matrix(q), self.forces(q, v, u))
+        M, F = self.mass_matrix(q), self.forces(q, v, u)
+        return np.linalg.solve(M, F[..., None])[..., 0]

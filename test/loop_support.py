@@ -43,8 +43,8 @@ def _newton(system: str, t, q, v, u, params: dict | None = None):
     elif system == 'overhead_crane':
         from crane_energies import Crane
         crane = Crane('overhead_crane', params)
-        rows = np.array([crane.mass_matrix(qi) @ ai - crane.forces(qi, vi, np.zeros(3))
-                         for qi, vi, ai in zip(q, v, a)])
+        rows = (np.einsum('nij,nj->ni', crane.mass_matrix(q), a)
+                - crane.forces(q, v, np.zeros((len(q), 3))))
         u_newton = np.column_stack([rows[:, 0], rows[:, 1], -crane.p['rho'] * rows[:, 2]])
     else:
         raise ValueError(system)
