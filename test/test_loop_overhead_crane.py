@@ -13,14 +13,14 @@ PLAN_BOUND = 1.5e-3     # the plans' coarser rows: measured 4.3e-4, 4.6e-4, 3.2e
 # (with the dynamic feedforward scaled to 80 % (tried, not kept) both are 0.2)
 
 
-def test_the_crane_tracks_a_3d_goal_within_2_cm_after_2_s(tmp_path):
+def test_the_crane_tracks_a_3d_goal_within_12_mm_after_2_s(tmp_path):
     sc = scenario('overhead_crane')
     assert sc.plant_params == {'m': 110.0} and sc.initial_offset == (0.1, 0.0, 0.0)
     res, run, model, problem = loop_run(sc, tmp_path)
     rms = rms_after(problem, run, 2.0)
     print(f'overhead_crane: RMS after 2 s {rms:.4g} m, wall {res.wall:.1f} s, cpu {res.cpu}, '
           f'solver {run["status"][-1].get("mean_us_per_step")} us/step')
-    assert rms <= 0.02
+    assert rms <= 0.012          # measured 3.93 mm (the demo's goal and mismatch)
     assert rms_after(problem, run, 0.0) > rms         # the offset was there at the start
     assert all_finite(run)
     assert run['status'][-1]['realization'] == 'mixed'

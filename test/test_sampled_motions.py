@@ -40,6 +40,10 @@ KINK = 1.5e-3
 @pytest.mark.parametrize('name', CASES)
 def test_samples_cost_no_more_than_a_rounding_floor_over_the_methods_own_error(
         name, spacing, dt, method):
+    _check_against_the_exact_motion(name, spacing, dt, method)
+
+
+def _check_against_the_exact_motion(name, spacing, dt, method):
     exact_motion, first_exact, _ = errors(name, None, dt, method)
     sampled, first_sampled, _ = errors(name, spacing, dt, method)
     kink = KINK if CASES[name].hold and spacing >= 10e-3 else 0.0
@@ -53,11 +57,7 @@ def test_samples_cost_no_more_than_a_rounding_floor_over_the_methods_own_error(
 @pytest.mark.parametrize('name', CASES)
 def test_the_finest_and_the_coarsest_steps_cost_no_more_than_the_floor_either(
         name, spacing, dt, method):
-    exact_motion, first_exact, _ = errors(name, None, dt, method)
-    sampled, first_sampled, _ = errors(name, spacing, dt, method)
-    kink = KINK if CASES[name].hold and spacing >= 10e-3 else 0.0
-    assert sampled <= 1.1 * exact_motion + FLOOR + kink
-    assert first_sampled <= 1.1 * first_exact + FLOOR
+    _check_against_the_exact_motion(name, spacing, dt, method)
 
 
 @pytest.mark.parametrize('spacing', (1e-3, 10e-3), ids=('samples1ms', 'samples10ms'))

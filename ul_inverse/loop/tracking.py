@@ -54,7 +54,7 @@ def tracking(problem, run: dict[str, Any], t_from: float = -math.inf,
     else:
         t, q_d, keep = _from_plans(run['plan'], outs.t)
         y, received = outs.values['position'][keep], outs.received[keep]
-    y_d = np.array([problem.Phi(q) for q in q_d]).reshape(len(t), -1)
+    y_d = problem.Phi_rows(q_d)
     cols = slice(None) if outputs is None else list(outputs)
     err = np.linalg.norm((y - y_d)[:, cols], axis=1)
     sel = t >= t_from

@@ -143,8 +143,7 @@ class MarkerPublisher:
         qs = np.atleast_2d(np.asarray(positions, dtype=float))
         if len(qs) > max_points:
             qs = qs[np.unique(np.linspace(0, len(qs) - 1, max_points).round().astype(int))]
-        self.set_desired_path(np.array([self.machine.outputs(q) for q in qs])
-                              if len(qs) else np.zeros((0, self.machine.model.m)))
+        self.set_desired_path(self.machine.outputs_of_rows(qs))
 
     def build(self, q: Any, stamp: Any, desired_path: Any = None) -> MarkerArray:
         """The array for ``q`` at ``stamp`` (int ns or a Time), without sending it."""

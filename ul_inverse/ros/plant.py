@@ -231,8 +231,7 @@ class PlantNode(Node):
         if a and a['positions'] is not None and a['velocities'] is not None:
             self.inputs.plan_x.update(self._sec(a['t_ns']), a['positions'], a['velocities'])
             if self.markers is not None:
-                self.markers.desired_path = np.array([self.nominal.Phi(q)
-                                                      for q in a['positions']])
+                self.markers.set_planned_path(a['positions'])
 
     def on_control_plan(self, msg, info) -> None:
         self.lat['control_plan'].add_info(info)

@@ -24,12 +24,16 @@ from ..model import Equations, Margin, Model, Parameter, Symbols, lagrange
 
 G = 9.81
 
-PARAMETERS = (
-    Parameter('m_g', 100.0, 'kg', 'girder mass (moves in x only)', positive=True),
+# the trolley, the payload and the hoist's drum: the same in the rotary crane
+TROLLEY_AND_HOIST = (
     Parameter('m_t', 10.0, 'kg', 'trolley mass', positive=True),
     Parameter('m', 100.0, 'kg', 'payload mass (point mass)', positive=True),
     Parameter('J_w', 0.1, 'kg m^2', 'drum inertia'),
     Parameter('rho', 0.1, 'm', 'drum radius', positive=True),
+)
+PARAMETERS = (
+    Parameter('m_g', 100.0, 'kg', 'girder mass (moves in x only)', positive=True),
+    *TROLLEY_AND_HOIST,
 )
 
 SLACK_ROPE = "slack rope: the rope tension is not positive (the payload would need z'' <= -g)"

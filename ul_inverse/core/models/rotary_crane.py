@@ -22,14 +22,11 @@ import casadi as ca
 import numpy as np
 
 from ..model import Equations, Margin, Model, Parameter, Symbols, lagrange
-from .overhead_crane import G, ROPE_LENGTH, SLACK_ROPE, rope_tension
+from .overhead_crane import G, ROPE_LENGTH, SLACK_ROPE, TROLLEY_AND_HOIST, rope_tension
 
 PARAMETERS = (
     Parameter('J_b', 500.0, 'kg m^2', 'jib inertia about the slewing axis', positive=True),
-    Parameter('m_t', 10.0, 'kg', 'trolley mass', positive=True),
-    Parameter('m', 100.0, 'kg', 'payload mass (point mass)', positive=True),
-    Parameter('J_w', 0.1, 'kg m^2', 'drum inertia'),
-    Parameter('rho', 0.1, 'm', 'drum radius', positive=True),
+    *TROLLEY_AND_HOIST,
 )
 
 TROLLEY_AT_MAST = ('trolley at the mast: the trolley radius is not positive (the motion '

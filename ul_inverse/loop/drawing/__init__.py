@@ -105,6 +105,10 @@ class Machine:
         """The outputs Phi(q) (m,): the model's own."""
         return self.context.phi(np.asarray(q, dtype=float).ravel())
 
+    def outputs_of_rows(self, qs: Any) -> np.ndarray:
+        """Phi of each row of ``qs`` (N, n) -> (N, m), in one call."""
+        return self.context.phi(np.asarray(qs, dtype=float).reshape(-1, self.model.n))
+
     def _path(self, q: np.ndarray, desired_path: Any) -> np.ndarray:
         if desired_path is not None:
             pts = self.output_points(desired_path) if len(np.atleast_2d(desired_path)) else \
