@@ -42,7 +42,7 @@ pytestmark = pytest.mark.ros
 DELAY_S, JITTER_S, LOSS = 0.020, 0.005, 0.02    # the slow link, each way
 PROBE_WAIT = 20.0       # s wall: for a plant on the feedforward's host to get control
 APART_WAIT = 3.0        # s more for the other host's plant to (not) get it
-GOAL_LEAD = 8.0         # s wall from starting the processes to the goal's start (--at)
+GOAL_LEAD = 6.0         # s wall from the loop's first control to the goal's start (--at)
 SETTLE = 2.0            # s after the goal's end
 FIRST = 'first control from the feedforward'        # the plant's log line
 
@@ -186,26 +186,27 @@ class WallRun:
 
 def run_wall_clock(hosts: Hosts, sc, folder: Path) -> WallRun:
     """Feedforward on A, recorder + plant + goal on B, all on the wall clock, discovery by
-    static peers (LOCALHOST + the other host); ends 2 s after the goal's end."""
+    static peers (LOCALHOST + the other host); the goal stamped GOAL_LEAD after the plant's
+    first control (a positive signal, not a guess at how long start-up takes on a busy
+    machine), so that it is planned before it is due; ends 2 s after the goal's end."""
     bag = folder / 'run.mcap'
     on_a = hosts.exec_(hosts.a, ROS_STATIC_PEERS=hosts.addr_b)
     on_b = hosts.exec_(hosts.b, ROS_STATIC_PEERS=hosts.addr_a)
     origin = float(math.floor(time.time()))
     with Loop(folder / 'logs', wrap={'feedforward': on_a, '*': on_b}) as loop:
         _default_discovery(loop)
-        # all at once (discovery over the slow link takes seconds); the goal is stamped
-        # for a time after everything is up, so it is planned before it is due
-        t_goal = time.time() + GOAL_LEAD
         loop.start('recorder', ['record', '-o', str(bag)])
         loop.start('feedforward', ['feedforward', *ros_args({'system': sc.system,
                                                              'time_origin': origin})])
         loop.start('plant', ['plant', *ros_args({'system': sc.system, **sc.plant_params,
                                                  'initial_offset': list(sc.initial_offset)})])
+        for name, text in (('feedforward', 'holding'), ('plant', FIRST)):
+            assert loop.wait_for_log(name, text, 90.0), loop.tail(name)
+        t_goal = time.time() + GOAL_LEAD
         loop.start('goal', ['goal', sc.system, '--to', *[repr(float(x)) for x in sc.to],
                             '--duration', repr(sc.duration), '--at', repr(t_goal),
                             '--wait', '--timeout', '30'])
-        for name, text in (('feedforward', 'holding'), ('plant', FIRST), ('goal', 'accepted:')):
-            assert loop.wait_for_log(name, text, 45.0), loop.tail(name)
+        assert loop.wait_for_log('goal', 'accepted:', 45.0), loop.tail('goal')
         m = re.search(r'from t=(\S+) s, .* ends (\S+) s', loop.tail('feedforward', 200))
         assert m, loop.tail('feedforward')
         t_splice, end = origin + float(m.group(1)), origin + float(m.group(2)) + SETTLE
@@ -247,7 +248,9 @@ def test_a_slow_lossy_link_costs_the_wall_clock_loop_no_tracking(routed, tmp_pat
     assert tr['rms'] <= 0.02
     assert abs(w.t_splice - w.t_goal) < 0.01           # planned before it was due
     assert 0.01 < lost < 0.04                           # the link did lose packets
-    assert 15.0 < float(ps['control_transport_ms_mean']) < 60.0     # and delay them
+    # and delayed them: every packet by at least 15 ms (no upper bound: what the stack adds
+    # on top depends on the load; measured 21-24 ms mean, doc/cross_host.md)
+    assert float(ps['control_transport_ms_mean']) > 15.0
     assert float(ps['plan_lead_ms_min']) > 100.0        # the plan always reached ahead
     # steps without a plan for the plant's time: none while the goal ran; at start-up a
     # few can be (the plant, starting on 2 busy cores, lagging behind the wall clock when

@@ -419,7 +419,7 @@ def test_a_path_no_timing_can_fix_is_refused_with_the_reason(system, path, limit
 
 
 def test_zz_summary_of_the_durations(capsys):
-    """Prints the durations (pytest -s); the numbers of doc/retime.md."""
+    """Prints the durations (pytest -n 0 -s); the numbers of doc/retime.md."""
     with capsys.disabled():
         for name, d in DURATIONS.items():
             print(f"\n{name}: given {d['given']:.4g} s, independent uniform "

@@ -13,7 +13,7 @@ import yaml
 
 from ul_inverse.loop.processes import Loop
 
-from ros2_tools import ROS2, require_interfaces, require_ros2, ros2, wait_until
+from ros2_tools import ROS2, echo_once, require_interfaces, require_ros2, ros2, wait_until
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -90,14 +90,13 @@ def test_a_goal_that_cannot_be_followed_is_rejected_with_its_reason(loop, bad, r
     assert 'Goal was rejected' in out.stdout + out.stderr, out.stdout[-2000:]
     assert wait_until(lambda: reason in loop.procs['feedforward'].log.read_text(), 10), \
         loop.tail('feedforward')
-    status = ros2(loop, 'topic', 'echo', '--once', '/feedforward/status').stdout
+    status = echo_once(loop, '/feedforward/status', 'diagnostic_msgs/msg/DiagnosticArray')
     assert 'goal refused' in status and 'value: refused' in status, status[-2000:]
 
 
 def goal_states(loop) -> list[int]:
     """The states of the action's goals, from its status topic (``ros2 topic echo``)."""
-    out = ros2(loop, 'topic', 'echo', '--once', f'{ACTION}/_action/status',
-               'action_msgs/msg/GoalStatusArray').stdout
+    out = echo_once(loop, f'{ACTION}/_action/status', 'action_msgs/msg/GoalStatusArray')
     doc = yaml.safe_load(out[out.index('status_list'):].split('---')[0])
     return [int(s['status']) for s in doc['status_list'] or []]
 
@@ -107,8 +106,9 @@ def test_a_goal_replaced_by_a_newer_one_gets_an_aborted_result(loop):
                                          TYPE, goal(1.0, 6)])
     assert wait_until(lambda: 'accepted: ends' in loop.procs['feedforward'].log
                       .read_text().split('goal')[-1] or None, 60) is not None
-    # while it runs the goal is EXECUTING (as control_msgs' servers show it)
-    assert STATUS_EXECUTING in goal_states(loop)
+    # while it runs the goal is EXECUTING (as control_msgs' servers show it): the status
+    # list may still be the one before it when the log line is there (a busy machine)
+    assert wait_until(lambda: STATUS_EXECUTING in goal_states(loop), 20), goal_states(loop)
     second = send(loop, goal(0.2, 3))
     assert 'SUCCEEDED' in second.stdout, second.stdout[-2000:]
     first.wait(60)
@@ -125,7 +125,7 @@ def test_a_cancelled_goal_comes_to_rest_and_ends_canceled(loop):
         proc.stdout + proc.stderr
     assert f'result: status {STATUS_CANCELED} error_code -7 cancelled: at rest' in \
         proc.stdout, proc.stdout + loop.tail('feedforward')
-    echoed = ros2(loop, 'topic', 'echo', '--once', '/plan').stdout
+    echoed = echo_once(loop, '/plan', 'trajectory_msgs/msg/JointTrajectory')
     plan = yaml.safe_load(echoed[echoed.index('header:'):].split('---')[0])
     speeds = [abs(v) for p in plan['points'] for v in p['velocities']]
     assert max(speeds) < 1e-6, max(speeds)
@@ -133,7 +133,7 @@ def test_a_cancelled_goal_comes_to_rest_and_ends_canceled(loop):
 
 def goals_taken(loop) -> int:
     """The feedforward's count of goals received (its latched ~/status)."""
-    out = ros2(loop, 'topic', 'echo', '--once', '/feedforward/status').stdout
+    out = echo_once(loop, '/feedforward/status', 'diagnostic_msgs/msg/DiagnosticArray')
     doc = yaml.safe_load(out[out.index('header:'):].split('---')[0])
     values = {kv['key']: kv['value'] for kv in doc['status'][0]['values']}
     return int(values['goals_received'])

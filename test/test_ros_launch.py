@@ -12,7 +12,8 @@ from ul_inverse.core.models import get_model
 from ul_inverse.core.problem import Problem
 from ul_inverse.loop.processes import Loop
 
-from ros2_tools import ROS2, colcon_workspace, installed_env, require_ros2, ros2, wait_until
+from ros2_tools import (ROS2, colcon_workspace, echo_once, installed_env, require_ros2, ros2,
+                        wait_until)
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -117,7 +118,7 @@ def test_the_managed_feedforward_goes_through_its_lifecycle(prefix, tmp_path):
             actions = ros2(loop, 'action', 'list').stdout
             assert ('/feedforward/follow_outputs' in actions) == (state == 'active'), \
                 (transition, actions)
-        status = ros2(loop, 'topic', 'echo', '--once', '/feedforward/status').stdout
+        status = echo_once(loop, '/feedforward/status', 'diagnostic_msgs/msg/DiagnosticArray')
         assert 'two_mass' in status
 
 

@@ -11,7 +11,7 @@ import pytest
 from ul_inverse.loop.processes import Loop
 from ul_inverse.paths import config_dir
 
-from ros2_tools import require_ros2, ros2
+from ros2_tools import echo_once, require_ros2, ros2
 
 pytestmark = pytest.mark.ros
 
@@ -96,7 +96,7 @@ def test_status_on_diagnostics_with_hardware_id_and_the_node_name(nodes):
     assert "name: 'plant: overhead_crane'" in out
     assert "hardware_id: overhead_crane" in out
     # the detailed status follows the node's name (~/status)
-    out = ros2(nodes, 'topic', 'echo', '--once', '/crane/ff1/status', timeout=60).stdout
+    out = echo_once(nodes, '/crane/ff1/status', 'diagnostic_msgs/msg/DiagnosticArray')
     assert 'key: horizon' in out and "hardware_id: overhead_crane" in out, out[-2000:]
 
 
