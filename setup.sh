@@ -16,5 +16,8 @@ if [ ! -x .venv/bin/python ] || [ requirements.txt -nt "$stamp" ] || [ setup.py 
   .venv/bin/python -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e .
   touch "$stamp"
 fi
+# byte-compile the package (an editable install is not; where PYTHONDONTWRITEBYTECODE is set,
+# as on this machine, each node process would compile it again: ~0.3 s of CPU per start)
+.venv/bin/python -m compileall -q -j 0 ul_inverse test > /dev/null
 [ "${UL_INVERSE_NO_INTERFACES:-0}" = 1 ] && exit 0
 exec bash interfaces/build-into-venv.sh "$PWD/.venv"
