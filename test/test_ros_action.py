@@ -104,10 +104,11 @@ def goal_states(loop) -> list[int]:
 def test_a_goal_replaced_by_a_newer_one_gets_an_aborted_result(loop):
     first = loop.start_command('first', [ROS2, 'action', 'send_goal', '--feedback', ACTION,
                                          TYPE, goal(1.0, 6)])
-    assert wait_until(lambda: 'accepted: ends' in loop.procs['feedforward'].log
-                      .read_text().split('goal')[-1] or None, 60) is not None
-    # while it runs the goal is EXECUTING (as control_msgs' servers show it): the status
-    # list may still be the one before it when the log line is there (a busy machine)
+    # its own client says so (the feedforward's log may still end with the line of an
+    # earlier test's goal while this client starts on a busy machine)
+    assert first.wait_for_line(lambda line: 'Goal accepted' in line, 120) is not None, \
+        '\n'.join(first.lines())
+    # while it runs the goal is EXECUTING (as control_msgs' servers show it)
     assert wait_until(lambda: STATUS_EXECUTING in goal_states(loop), 20), goal_states(loop)
     second = send(loop, goal(0.2, 3))
     assert 'SUCCEEDED' in second.stdout, second.stdout[-2000:]
