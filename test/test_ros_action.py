@@ -102,8 +102,10 @@ def goal_states(loop) -> list[int]:
 
 
 def test_a_goal_replaced_by_a_newer_one_gets_an_aborted_result(loop):
+    # 60 s: far longer than the second client takes to start and send on a busy machine
+    # (with 6 s the first goal was seen to end before the second came, at load 10)
     first = loop.start_command('first', [ROS2, 'action', 'send_goal', '--feedback', ACTION,
-                                         TYPE, goal(1.0, 6)])
+                                         TYPE, goal(1.0, 60)])
     # its own client says so (the feedforward's log may still end with the line of an
     # earlier test's goal while this client starts on a busy machine)
     assert first.wait_for_line(lambda line: 'Goal accepted' in line, 120) is not None, \
@@ -141,9 +143,12 @@ def goals_taken(loop) -> int:
 
 
 def publish(loop, position: float, times: int, frame_id: str = ''):
-    """``ros2 topic pub`` of a goal with the default QoS, ``times`` times."""
+    """``ros2 topic pub`` of a goal with the default QoS, ``times`` times, 1 s apart. It
+    waits for the feedforward's subscription to match its publisher, not for the
+    subscription's side of the match: on a busy machine the first copy can come before the
+    feedforward has matched it, and is lost (volatile), as for any user of the tool."""
     header = f"header: {{frame_id: '{frame_id}'}}, " if frame_id else ''
-    return ros2(loop, 'topic', 'pub', '-t', str(times), '-r', '5', '-w', '1',
+    return ros2(loop, 'topic', 'pub', '-t', str(times), '-r', '1', '-w', '1',
                 '/desired_outputs', 'trajectory_msgs/msg/JointTrajectory',
                 f"{{{header}joint_names: [s], points: [{{positions: [{position}], "
                 f"time_from_start: {{sec: 2}}}}]}}")
@@ -151,18 +156,29 @@ def publish(loop, position: float, times: int, frame_id: str = ''):
 
 def test_a_default_publisher_of_goals_gets_no_qos_warning_and_is_heard(loop):
     before = goals_taken(loop)
-    out = publish(loop, 0.3, 2)
+    out = publish(loop, 0.3, 4)
     said = out.stdout + out.stderr
-    assert 'publishing #2' in said, said
+    assert 'publishing #4' in said, said
     assert 'incompatible' not in said.lower(), said     # (a transient-local reader warns)
-    # both copies are goals (no send id): the control for the test below
-    assert wait_until(lambda: goals_taken(loop) == before + 2, 30), \
+    # copies without a send id are goals each: the control for the test below (of 4, the
+    # first may be lost before the feedforward matched the publisher; see publish)
+    assert wait_until(lambda: goals_taken(loop) >= before + 3, 30), \
         (before, goals_taken(loop), loop.tail('feedforward'))
+    assert goals_taken(loop) <= before + 4
+
+
+def _published_until_taken(loop, position: float, frame_id: str, taken: int) -> None:
+    """Three copies with one send id, again until the feedforward has taken ``taken`` goals
+    (all three can be lost on a busy machine; see publish)."""
+    for _ in range(3):
+        publish(loop, position, 3, frame_id=frame_id)
+        if wait_until(lambda: goals_taken(loop) >= taken, 10):
+            return
+    raise AssertionError(f'{frame_id}: not taken after 9 copies\n' + loop.tail('feedforward'))
 
 
 def test_copies_with_one_send_id_are_taken_once(loop):
     before = goals_taken(loop)
-    publish(loop, 0.35, 3, frame_id='send-id:0123abcd')       # three copies of one goal
-    publish(loop, 0.3, 1, frame_id='send-id:4567ef01')        # then another goal
-    assert wait_until(lambda: goals_taken(loop) >= before + 2, 30), loop.tail('feedforward')
+    _published_until_taken(loop, 0.35, 'send-id:0123abcd', before + 1)   # copies of one goal
+    _published_until_taken(loop, 0.3, 'send-id:4567ef01', before + 2)    # then another goal
     assert goals_taken(loop) == before + 2, loop.tail('feedforward')
