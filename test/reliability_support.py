@@ -159,8 +159,12 @@ def publish(spec: dict[str, Any]) -> None:
     rclpy, node = _init('publisher_' + spec['tag'])
     durability = {'volatile': DurabilityPolicy.VOLATILE,
                   'transient_local': DurabilityPolicy.TRANSIENT_LOCAL}[spec['durability']]
+    # depth 1000 (1 s at 1 kHz, as the recorder's own subscriptions): a reliable writer
+    # with keep_last 10 overwrites what a reader 10 ms behind has not acknowledged yet, so a
+    # recorder slowed by a busy machine (load 10) was seen to miss two messages it was never
+    # given
     pub = node.create_publisher(JointState, spec['topic'], QoSProfile(
-        depth=spec.get('depth', 10), reliability=ReliabilityPolicy.RELIABLE,
+        depth=spec.get('depth', 1000), reliability=ReliabilityPolicy.RELIABLE,
         durability=durability))
     if spec.get('wait'):
         end = time.monotonic() + spec['wait']
