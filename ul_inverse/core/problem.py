@@ -13,7 +13,7 @@ import numpy as np
 
 from .kernel import Kernel
 from .model import Model
-from .symbolic import Symbolic, numeric, symbolic
+from .symbolic import Symbolic, numeric, numeric_rows, symbolic
 
 
 class Problem:
@@ -45,12 +45,8 @@ class Problem:
         return numeric(self.sym.f_Phi, q, self.p).ravel()
 
     def Phi_rows(self, qs):
-        """Phi of each row of ``qs`` (N, n) -> (N, m), in one CasADi call (it maps a
-        function over the columns of an input: 60x faster than a call per row at N = 400)."""
-        qs = np.asarray(qs, dtype=float).reshape(-1, self.model.n)
-        if not len(qs):
-            return np.zeros((0, self.model.m))
-        return numeric(self.sym.f_Phi, qs.T, self.p).T.reshape(len(qs), self.model.m)
+        """Phi of each row of ``qs`` (N, n) -> (N, m), in one CasADi call."""
+        return numeric_rows(self.sym.f_Phi, qs, self.p)
 
     def C(self, q):
         return numeric(self.sym.f_C, q, self.p)

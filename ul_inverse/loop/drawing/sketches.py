@@ -80,18 +80,15 @@ def model_phi(model: Any, params: Mapping[str, Any]) -> Callable[[np.ndarray], n
     """The model's Phi(q) at these parameter values, as a numpy function (CasADi): q (n,)
     -> (m,), or rows (N, n) -> (N, m) in one call."""
     import casadi as ca
+
+    from ...core.symbolic import numeric, numeric_rows
     sym, pvec = model.symbols()
     f = ca.Function('Phi', [sym.q, pvec], [model.equations(sym).Phi])
     pv = model.parameter_vector(params)
-    m = int(f.size1_out(0))
 
     def phi(q: np.ndarray) -> np.ndarray:
         q = np.asarray(q, dtype=float)
-        if q.ndim < 2:
-            return np.asarray(f(q, pv), dtype=float).ravel()
-        if not len(q):
-            return np.zeros((0, m))
-        return np.asarray(f(q.T, pv), dtype=float).T.reshape(len(q), m)
+        return numeric(f, q, pv).ravel() if q.ndim < 2 else numeric_rows(f, q, pv)
     return phi
 
 
