@@ -66,11 +66,11 @@ def run_goal(tmp_path: Path, system: str, names, motion: RestToRest, end: float,
 
 
 @pytest.mark.parametrize('spacing, dt, bound, rest_bound', [
-    # of the peak of F: measured 4.5e-4 (1 ms samples), 1.9e-5 (50 ms), 2.7e-3 (1 ms
-    # samples solved at 5 ms steps), each at the first ticks of the move, where the 5th
-    # derivative jumps from 0; at rest 5e-21, 5.9e-14 and 2.4e-11 N. (20 ms samples gave
-    # 1.9e-5 and 3.1e-12 N, as 50 ms: left out, a loop run costs 15 s of the suite.)
+    # of the peak of F: measured 4.5e-4 (1 ms samples), 1.9e-5 (20 ms and 50 ms), 2.7e-3
+    # (1 ms samples solved at 5 ms steps), each at the first ticks of the move, where the
+    # 5th derivative jumps from 0; at rest 5e-21, 3.1e-12, 5.9e-14 and 2.4e-11 N
     (0.001, None, 1.5e-3, 1e-12),
+    (0.02, None, 6e-5, 1e-11),
     (0.05, None, 6e-5, 2e-13),
     (0.001, 0.005, 8e-3, 1e-10),
 ])
