@@ -305,6 +305,26 @@ def test_plan_tables_interpolate_cubics_exactly():
     assert table.at_many(np.array([1.2])) is None and table.at_many(np.array([0.5, 1.2])) is None
 
 
+def test_a_plant_lagging_behind_the_plans_still_gets_the_plan_made_for_its_time():
+    """Plans every 20 ms, each from its stamp for 1 s; the plant, 130 ms behind on a busy
+    core, asks for times before the latest plan begins: it gets the newest plan that covers
+    them (the plan made for that time), not a fallback, and superseded plans are let go."""
+    table = PlanTable()
+    for k in range(200):
+        s = 0.02 * k
+        tt = s + np.linspace(0.0, 1.0, 51)
+        table.update(tt, np.full((51, 1), float(k)))
+        t = s - 0.13 + 0.001 * np.arange(5)            # a batch of substeps, 130 ms behind
+        if t[0] < 0:
+            continue
+        got = table.at_many(t)
+        assert got is not None, k
+        newest_covering = max(j for j in range(k + 1) if 0.02 * j <= t[0])
+        np.testing.assert_array_equal(got[0][:, 0], newest_covering)
+    assert len(table._tables) <= 8
+    assert table.at_many(np.array([0.5])) is None      # let go: the plant is past it
+
+
 def test_gains_from_the_config_file_fit_their_models():
     for name, links in (('two_mass', None), ('elastic_arm', 2), ('elastic_arm', 1),
                         ('overhead_crane', None)):

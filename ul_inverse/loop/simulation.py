@@ -5,9 +5,9 @@
   step, the input held over each step (a digital controller's zero-order hold); the step
   compiled as C (``plant_step.py``), CasADi's evaluation of it where there is no compiler.
 * under feedback ``Gains`` (``loop/gains.py``);
-* ``PlanTable`` holds the latest received plan (times and values) and interpolates it at
-  the plant's time: cubic Hermite (with the velocities for positions, Catmull-Rom slopes
-  for the inputs), linear for velocities.
+* ``PlanTable`` holds the received plans (times and values) and interpolates the newest
+  that covers the plant's time: cubic Hermite (with the velocities for positions,
+  Catmull-Rom slopes for the inputs), linear for velocities.
 """
 from __future__ import annotations
 
@@ -204,13 +204,18 @@ class PlantSim:
 class PlanTable:
     """Values at increasing times (a received plan), interpolated in between.
 
-    ``update`` keeps the previous table for times before the new one starts (a plan that
-    arrives late still leaves the recent past covered). The slopes of the cubic Hermite
-    interpolation (the rates given, else Catmull-Rom) are computed once per table, and each
-    query touches only the intervals it falls in (the plant asks every tick)."""
+    ``update`` keeps the earlier tables for times before the new one starts: a plant that
+    lags behind the planner (a busy core) asks for times before the latest plan begins, and
+    the plan made for those times is still there. A table is dropped once a newer one has
+    answered for a time and reaches at least as far (the plant's times only move on), and
+    at most ``KEEP`` are kept. The slopes of the cubic Hermite interpolation (the rates
+    given, else Catmull-Rom) are computed once per table, and each query touches only the
+    intervals it falls in (the plant asks every tick)."""
+
+    KEEP = 64
 
     def __init__(self):
-        self._tables: list[tuple] = []       # newest first, at most two
+        self._tables: list[tuple] = []       # newest first
 
     @property
     def t(self) -> np.ndarray | None:
@@ -224,7 +229,7 @@ class PlanTable:
         values = np.asarray(values, dtype=float)
         rates = None if rates is None else np.asarray(rates, dtype=float)
         slopes = rates if rates is not None else _catmull_rom(t, values)
-        self._tables = [(t, values, slopes, rates)] + self._tables[:1]
+        self._tables = [(t, values, slopes, rates)] + self._tables[:self.KEEP - 1]
 
     def covers(self, t: float) -> bool:
         return self.t is not None and self.t[0] - 1e-12 <= t <= self.t[-1] + 1e-12
@@ -234,8 +239,10 @@ class PlanTable:
         None. Values by cubic Hermite (with the rates, else Catmull-Rom slopes), rates
         linear."""
         t = np.asarray(t, dtype=float)
-        for tt, vals, slopes, rates in self._tables:
+        for k, (tt, vals, slopes, rates) in enumerate(self._tables):
             if tt[0] - 1e-12 <= t[0] and t[-1] <= tt[-1] + 1e-12:
+                self._tables[k + 1:] = [old for old in self._tables[k + 1:]
+                                        if old[0][-1] > tt[-1]]
                 return _hermite(tt, vals, slopes, rates, np.clip(t, tt[0], tt[-1]))
         return None
 
