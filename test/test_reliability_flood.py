@@ -110,11 +110,14 @@ def statuses_between(run, a: float, b: float) -> list[dict]:
 def test_control_keeps_coming_through_the_flood(run):
     """Against a baseline of the same run (the control between the first goal and the
     flood, on the same machine under the same load), not against the clock alone: the rate
-    through the flood at least a quarter of it (measured 89 Hz against 145 Hz: the flood's
-    sender and the parsing of 1000 goals/s share the two cores), the longest gap within 5x
-    the baseline's or 1 s (measured 261 ms against 67 ms)."""
+    through the flood at least a quarter of it (measured idle 194 Hz against 196 Hz; the
+    flood's sender and the parsing of 1000 goals/s share the two cores), the longest gap
+    within 5x the baseline's or 1 s (measured 38 ms against 13 ms). Times are the control's
+    header stamps, when the feedforward published it (its wall clock, to its 1 ms grid),
+    not when the recorder, which takes the flood too, got round to it: with another copy of
+    the suite beside it, a 2 s gap in the receive times had failed this test."""
     t = run['t']
-    times = np.sort(run['arrays']['control'].received)
+    times = np.sort(run['arrays']['control'].t)
 
     def rate_and_gap(a, b):
         inside = times[(times >= a) & (times < b)]

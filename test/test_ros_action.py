@@ -1,7 +1,8 @@
 """The action ~/follow_outputs of the feedforward, driven by the real ``ros2 action
 send_goal --feedback`` (and an rclpy client in its own process, to cancel), with the plant
 closing the loop on the wall clock: an accepted goal gets feedback at >= 10 Hz (by its
-stamps) and a result; a goal the feedforward cannot follow is rejected, its reason in the
+stamps; on a busy machine, scaled by the share of its rate the control got meanwhile) and
+a result; a goal the feedforward cannot follow is rejected, its reason in the
 log and the status; a goal replaced by a newer one gets an aborted result naming it; a
 cancelled goal comes to rest and ends CANCELED."""
 import subprocess
@@ -12,6 +13,7 @@ import pytest
 import yaml
 
 from ul_inverse.loop.processes import Loop
+from ul_inverse.paths import config_dir
 
 from ros2_tools import ROS2, echo_once, require_interfaces, require_ros2, ros2, wait_until
 
@@ -20,6 +22,9 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 ACTION = '/feedforward/follow_outputs'
 TYPE = 'ul_inverse_interfaces/action/FollowOutputs'
 STATUS_EXECUTING, STATUS_CANCELED, STATUS_ABORTED = 2, 5, 6     # action_msgs/GoalStatus
+# the feedforward's control rate [Hz], as the node reads it (config/two_mass.yaml)
+PUBLISH_RATE = float(yaml.safe_load((config_dir() / 'two_mass.yaml').read_text())
+                     ['/**']['ros__parameters']['publish_rate'])
 
 
 def goal(to: float, seconds: int, names=('s',), **extra) -> str:
@@ -64,8 +69,15 @@ def feedbacks(text):
 
 
 def test_a_goal_gets_feedback_at_10_hz_and_a_result(loop):
+    """Feedback comes from the feedforward's 25 Hz timer (ul_inverse/ros/follow.py), in the
+    executor of its 200 Hz control: idle, >= 10 Hz; on a busy machine the executor gets
+    fewer turns, and the bound is 10 Hz scaled by the share of its 200 Hz ticks the control
+    timer got over the same time (the baseline of this run: both timers wait for the same
+    executor). Measured idle: 24-25 Hz feedback, the control at 99 % of its rate."""
+    before = feedforward_status(loop)
     # 5 s: under load the client's feedback reader may take seconds to match the server
     out = send(loop, goal(0.5, 5, goal_tolerance=[0.02], goal_time_tolerance=3.0))
+    after = feedforward_status(loop)
     text = out.stdout + out.stderr
     assert 'Goal accepted' in text, text[-2000:]
     assert 'error_code: 0' in text and 'SUCCEEDED' in text, text[-2000:]
@@ -73,7 +85,11 @@ def test_a_goal_gets_feedback_at_10_hz_and_a_result(loop):
     assert len(fb) >= 10, text[-1500:] + loop.tail('feedforward')
     stamps = [f['stamp']['sec'] + f['stamp']['nanosec'] * 1e-9 for f in fb]
     rate = (len(stamps) - 1) / (stamps[-1] - stamps[0])
-    assert rate >= 10.0, rate
+    control_share = (int(after['published']) - int(before['published'])) / \
+        (float(after['t']) - float(before['t'])) / PUBLISH_RATE
+    print(f'\nfeedback {rate:.1f} Hz, control at {control_share:.0%} of its rate')
+    assert 0.0 < control_share < 1.1, (before, after)
+    assert rate >= 10.0 * min(1.0, control_share), (rate, control_share)
     last = fb[-1]
     assert last['output_names'] == ['s'] and len(last['actual']) == 1
     assert abs(last['actual'][0] - last['desired'][0] - last['error'][0]) < 1e-9
@@ -134,12 +150,16 @@ def test_a_cancelled_goal_comes_to_rest_and_ends_canceled(loop):
     assert max(speeds) < 1e-6, max(speeds)
 
 
-def goals_taken(loop) -> int:
-    """The feedforward's count of goals received (its latched ~/status)."""
+def feedforward_status(loop) -> dict:
+    """The values of the feedforward's latest ~/status (``ros2 topic echo --once``)."""
     out = echo_once(loop, '/feedforward/status', 'diagnostic_msgs/msg/DiagnosticArray')
     doc = yaml.safe_load(out[out.index('header:'):].split('---')[0])
-    values = {kv['key']: kv['value'] for kv in doc['status'][0]['values']}
-    return int(values['goals_received'])
+    return {kv['key']: kv['value'] for kv in doc['status'][0]['values']}
+
+
+def goals_taken(loop) -> int:
+    """The feedforward's count of goals received (its latched ~/status)."""
+    return int(feedforward_status(loop)['goals_received'])
 
 
 def publish(loop, position: float, times: int, frame_id: str = ''):
