@@ -37,10 +37,20 @@ def test_a_goal_replaced_mid_motion_keeps_u_smooth_and_the_plant_on_track(tmp_pa
     t_sent = float(re.search(r'sent at clock (\S+)', second.log.read_text()).group(1))
     status = run['status'][-1]
     assert status['goals_accepted'] == '2', status
-    t_s = float(status['goal_t_splice'])
-    print(f'second goal sent at the clock {t_sent:.3f} s, spliced at {t_s:.3f} s')
-    # taken when it came, mid-motion (the first goal runs from 0.5 s to 6.5 s)
-    assert SECOND_AT <= t_sent and t_sent - 0.05 <= t_s <= t_sent + 1.0, (t_sent, t_s)
+    t_acc, t_s = float(status['goal_t_accepted']), float(status['goal_t_splice'])
+    transport = float(status['goal_transport_ms']) / 1e3
+    print(f'second goal sent at the clock {t_sent:.3f} s, taken at {t_acc:.3f} s, spliced '
+          f'at {t_s:.3f} s; {1e3 * transport:.1f} ms wall from sender to middleware')
+    # taken after it was sent (the clock the sender read can be a tick ahead of the
+    # feedforward's) and no later than its delivery allows: the plant is paced at real
+    # time, so the clock ran at most as fast as the wall while the goal travelled (its
+    # transport, measured by the middleware in the same run), plus 0.1 s for the
+    # feedforward to take it (a callback; measured 0 ms of clock idle); spliced where the
+    # plan was when it was taken: splice_lead (10 ms) later, on the 1 ms grid
+    assert SECOND_AT <= t_sent <= t_acc + 0.005, (t_sent, t_acc)
+    assert t_acc - t_sent <= transport + 0.1, (t_sent, t_acc, transport)
+    assert t_acc + 0.01 - 1e-9 <= t_s <= t_acc + 0.01 + 0.001 + 1e-9, (t_acc, t_s)
+    assert t_s < 6.0            # mid-motion (the first goal runs from 0.5 s to 6.5 s)
     # u at the feedforward's ticks (5 ms): the step across the splice against the new
     # motion's own steps after it
     t, idx = np.unique(np.round(run['control'].t, 6), return_index=True)

@@ -122,7 +122,8 @@ class GoalIntake:
             self.action.preempt(digest)
         latency = 1e3 * (time.perf_counter() - received)
         self.goal_info.update(goal=digest, goal_status='accepted', goal_note=report.note,
-                              goal_latency_ms=latency, goal_t_splice=report.t_splice,
+                              goal_latency_ms=latency, goal_t_accepted=t,
+                              goal_t_splice=report.t_splice,
                               goal_t_first=report.t_first, goal_t_end=report.t_end,
                               goal_duration=report.t_end - report.t_first,
                               goal_given_duration=fitted.retiming.original_duration
