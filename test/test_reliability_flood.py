@@ -145,7 +145,16 @@ def test_the_status_accounts_for_every_goal_it_received(run):
     assert n['goals_received'] == (n['goals_accepted'] + n['goals_refused']
                                    + n['goals_superseded'] + n['goals_waiting'])
     assert n['goals_waiting'] == 0
-    assert 0.1 * malformed < n['goals_refused_on_arrival'] <= malformed
+    # how many of the flood reach the feedforward depends on how fast it takes them (DDS
+    # keep-last drops the rest: 8 in 10 idle, 1 in 10 with another copy of the suite
+    # beside it); the kinds come in turn, so what reached it is malformed in the share
+    # sent (measured 59.8 % of 984 received, 6 in 10 sent), and every one is refused on
+    # arrival
+    flood_received = n['goals_received'] - 3
+    assert flood_received > 0.01 * run['flood']['total']
+    share = n['goals_refused_on_arrival'] / flood_received
+    assert abs(share - malformed / run['flood']['total']) < 0.1, share
+    assert n['goals_refused_on_arrival'] <= malformed
     assert n['goals_received'] <= run['flood']['total'] + 3
     assert n['goals_accepted'] >= 3          # the first, flood goals, the hoist
 
