@@ -7,9 +7,9 @@ m r'' = S e - m g e_z fixes the rope: with w = r'' + g e_z,
 
 and the suspension point lies at height 0: P = r + l e with l = -z / e_z, so that
 P = [x - z w_x / w_z, y - z w_y / w_z, 0] and l = -z |w| / w_z. The coordinates follow from
-P and e (MODELS.md sections 3-4), their derivatives from r''' and r'''' (w', w''). Once q''
-is known the remaining equations of motion (girder, trolley, jib, drum; the rope force on
-the suspension point is -S e) give the inputs:
+P and e (doc/models.md, overhead_crane and rotary_crane), their derivatives from r''' and
+r'''' (w', w''). Once q'' is known the remaining equations of motion (girder, trolley, jib,
+drum; the rope force on the suspension point is -S e) give the inputs:
 
 overhead crane   F1 = (m_g + m_t) s1'' + m x'',   F2 = m_t s2'' + m y'',
                  Mw = rho (S - (J_w / rho^2) l'');
@@ -20,7 +20,7 @@ rotary crane     Mb = J_b phi'' + m_t s (s phi'' + 2 s' phi') + m (x y'' - y x''
 (The payload terms are m (r'' + g e_z) . dr/dq_i for the coordinate q_i of each input:
 dr/ds1 = e_x, dr/ds2 = e_y, dr/dl = -e, dr/dphi = e_z x r, dr/ds = e_r.) This is the flat
 parametrization of the cranes (the payload position is a flat output; Blajer &
-Kolodziejczyk 2008, section 4, and METHOD.md: the payload acceleration fixes the rope
+Kolodziejczyk 2008, section 4, and doc/method.md: the payload acceleration fixes the rope
 direction); it needs r up to its 4th derivative. Derivatives are propagated
 exactly by second-order Taylor arithmetic (``Jet``), so nothing here is approximated and
 nothing is shared with the DAE code.
@@ -154,7 +154,7 @@ def _stack(jets: list[Jet]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def overhead_crane(traj: Any, t: np.ndarray, params: Mapping[str, float] | None = None
                    ) -> FlatSolution:
     """Closed-form q, v, u of the overhead crane for the payload motion ``traj`` (3 outputs,
-    derivatives 0..4) at times t (MODELS.md section 3)."""
+    derivatives 0..4) at times t (doc/models.md, overhead_crane)."""
     p = {**OVERHEAD_DEFAULTS, **(params or {})}
     t = np.asarray(t, dtype=float)
     r, r1, r2, r3, r4 = _derivs(traj, t)
@@ -172,7 +172,7 @@ def overhead_crane(traj: Any, t: np.ndarray, params: Mapping[str, float] | None 
 
 def rotary_crane(traj: Any, t: np.ndarray, params: Mapping[str, float] | None = None
                  ) -> FlatSolution:
-    """Closed-form q, v, u of the rotary crane (MODELS.md section 4); phi is continuous in
+    """Closed-form q, v, u of the rotary crane (doc/models.md, rotary_crane); phi is continuous in
     time and starts in (-pi, pi]."""
     p = {**ROTARY_DEFAULTS, **(params or {})}
     t = np.asarray(t, dtype=float)

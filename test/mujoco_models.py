@@ -1,5 +1,5 @@
 """MJCF (MuJoCo XML) models of the overhead crane and the elastic arm, written from the
-energies in the models' docstrings and MODELS.md, sharing no code with ul_inverse: an
+energies in the models' docstrings and doc/models.md, sharing no code with ul_inverse: an
 independent physics engine to check the project's M, Q and the inverse solutions against.
 
 Every joint carries the name of the project's coordinate and every actuator the name of the

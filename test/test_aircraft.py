@@ -1,4 +1,4 @@
-"""The aircraft (MODELS.md section 5): its equations against an independent transcription,
+"""The aircraft (doc/models.md, aircraft): its equations against an independent transcription,
 the structure of the inverse model and of the plant, the trim against an independent trim
 computation, the solution against the model's equations, and an open-loop flight."""
 import functools
@@ -34,7 +34,7 @@ NAVION = dict(m=1247.4, Ix=1420.9, Iy=4067.5, Iz=4786.0, S=17.09, b=10.18, c=1.7
 INERTIA = np.diag([NAVION['Ix'], NAVION['Iy'], NAVION['Iz']])
 
 
-# --- an independent transcription of MODELS.md section 5 (numpy) --------------------------
+# --- an independent transcription of doc/models.md, aircraft (numpy) --------------------------
 
 def elementary(axis, a):
     c, s = math.cos(a), math.sin(a)

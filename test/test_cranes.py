@@ -1,4 +1,4 @@
-"""The two cranes (MODELS.md sections 3-4): their structure, the closed form, first-order
+"""The two cranes (doc/models.md, overhead_crane and rotary_crane): their structure, the closed form, first-order
 convergence, a forward simulation, the consistent start, and the motions they cannot do."""
 import csv
 import functools

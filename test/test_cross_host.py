@@ -1,4 +1,4 @@
-"""The loop across hosts (issue 10): feedforward on one host, plant + recorder on another.
+"""The loop across hosts: feedforward on one host, plant + recorder on another.
 
 Two hosts on this machine (test/cross_host_support.py): two network namespaces made here,
 joined by a veth pair with addresses of their own (10.231.71.1/24 and .2), deleted again

@@ -1,4 +1,4 @@
-"""The ship (MODELS.md section 6): its equations against an independent transcription, the
+"""The ship (doc/models.md, ship): its equations against an independent transcription, the
 structure for the default output point and for the CG, the solution against the model's
 equations, an open-loop forward simulation, the rudder limit and the start in motion."""
 import functools
@@ -29,7 +29,7 @@ MODEL = get_model('ship')
 DTS = (0.02, 0.01, 0.005)
 
 
-# --- an independent transcription of MODELS.md section 6 (numpy, SI units) ---------------
+# --- an independent transcription of doc/models.md, ship (numpy, SI units) ---------------
 
 def clarke(L=50.0, B=7.0, T=5.0, Cb=0.7, rho=1025.0, T_surge=50.0):
     """M, the damping per unit speed N1 (N(U) = U N1, surge apart), Xu, Yd/U^2, Nd/U^2."""
@@ -60,7 +60,7 @@ M_REF_INV = np.linalg.inv(M_REF)
 
 
 def ship_rhs(x, u):
-    """(q', v') of MODELS.md: q' = A v, M v' + N(U) v = tau."""
+    """(q', v') of doc/models.md: q' = A v, M v' + N(U) v = tau."""
     psi, v = x[2], x[3:]
     U = max(math.hypot(v[0], v[1]), 0.1)
     c, s = math.cos(psi), math.sin(psi)
