@@ -38,9 +38,20 @@ def test_the_plant_tracks_the_goal_despite_mismatch_and_offset(tmp_path, system,
     assert status['realization'] == 'tangent'
     assert int(status['goals_accepted']) == 1 and status['failed_windows'] == '0'
     # the control is stamped on the planned grid: one per 5 ms tick (the first repeated
-    # while the plant waits for the goal)
+    # while the plant waits for the goal), every tick but those the recorder did not get:
+    # beside another copy of the suite it once missed 6 ticks in a row on every topic, the
+    # feedforward's and the plant's alike (the feedforward's count, published, against the
+    # messages in the bag, accounts for each)
     t = np.unique(run['control'].t)
-    assert np.allclose(np.diff(t), 0.005, atol=1e-9)
+    ticks = np.diff(t) / 0.005
+    assert np.allclose(ticks, np.round(ticks), atol=1e-6) and ticks.min() > 0.5
+    t_count = float(status['t'])        # the last tick the last status counted
+    counted = t[1:] <= t_count + 1e-9
+    missing = int(np.round(ticks[counted]).sum()) - int(counted.sum())
+    recorded = int(np.sum(run['control'].t <= t_count + 1e-9))
+    assert missing <= int(status['published']) - recorded, \
+        (missing, status['published'], recorded)
+    assert np.allclose(ticks[~counted], 1.0, atol=1e-6)     # after it: every tick
     if system == 'two_mass':
         # the feedforward itself, not only the tracking the feedback makes of it: the
         # published F against F = m1 x1'' + m2 x2'' along its own planned states
