@@ -175,8 +175,10 @@ class FeedforwardNode(GoalIntake, Node):
         self.plan_lock = threading.RLock()      # the planner: its thread and the action's
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.pub_control = self.create_publisher(JointState, 'control', 10)
-        self.pub_state = self.create_publisher(JointState, 'predicted_state', 10)
+        self.pub_control = self.create_publisher(JointState, 'control',
+                                                  msgs.STREAM_DEPTH)
+        self.pub_state = self.create_publisher(JointState, 'predicted_state',
+                                                msgs.STREAM_DEPTH)
         self.pub_plan = self.create_publisher(JointTrajectory, 'plan', latched)
         self.pub_control_plan = self.create_publisher(JointTrajectory, 'control_plan',
                                                       latched)

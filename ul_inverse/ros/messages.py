@@ -19,6 +19,11 @@ from ..loop.goals import Goal, GoalError, goal_digest
 
 NS = 1_000_000_000
 SEND_ID = 'send-id:'   # header.frame_id of a goal that may come again (send_id)
+# the history the loop's streams keep (control, predicted_state, joint_states, outputs,
+# applied_control, /clock; reliable): what a reliable reader that fell behind can still be
+# given again. With 10, a recorder stopped for 0.4 s (SIGSTOP, a loop in lockstep) lost
+# 33-76 control ticks in 2 of 3 runs; with 1000, none in 4
+STREAM_DEPTH = 1000
 STATUS_LEVEL = {'ok': DiagnosticStatus.OK, 'warn': DiagnosticStatus.WARN,
                 'error': DiagnosticStatus.ERROR}
 

@@ -134,12 +134,12 @@ class PlantNode(Node):
 
     def _make_io(self, p: dict) -> None:
         self.markers = self._markers(p['visualization'])
-        self.pub_js = self.create_publisher(JointState, 'joint_states', 10)
-        self.pub_y = self.create_publisher(JointState, 'outputs', 10)
-        self.pub_u = self.create_publisher(JointState, 'applied_control', 10)
+        self.pub_js = self.create_publisher(JointState, 'joint_states', msgs.STREAM_DEPTH)
+        self.pub_y = self.create_publisher(JointState, 'outputs', msgs.STREAM_DEPTH)
+        self.pub_u = self.create_publisher(JointState, 'applied_control', msgs.STREAM_DEPTH)
         if self.sim_time:       # the clock source: /clock only when simulating time
             self.pub_clock = self.create_publisher(
-                ClockMsg, '/clock', QoSProfile(depth=10,
+                ClockMsg, '/clock', QoSProfile(depth=msgs.STREAM_DEPTH,
                                                reliability=ReliabilityPolicy.RELIABLE))
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
