@@ -129,3 +129,25 @@ def test_a_sender_joining_a_recorded_topic_is_recorded_within_seconds(domain, tm
           f'{seen_s:.2f} s')
     assert numbers == list(range(numbers[0], 3000))
     assert lost_s <= seen_s + 1.0
+
+
+def test_the_drain_waits_as_long_as_messages_have_been_late():
+    """The recorder's quiet time after a stop: 4x the latest lateness of the last 2-4 s,
+    0.25 s at least, 2 s at most; a lateness past 2 s or negative is another host's clock."""
+    from ul_inverse.ros.recorder import DRAIN_LATE_FACTOR, Lateness
+    s = 1_000_000_000
+    late = Lateness()
+    assert late.latest() == 0.0
+    late.add(1 * s, 1 * s + 5_000_000)
+    late.add(2 * s, 2 * s + 300_000_000)                   # a window from here
+    assert late.latest() == 0.3
+    late.add(3 * s + 500_000_000, 3 * s + 501_000_000)
+    late.add(5 * s, 5 * s + 1_000_000)                     # the next window: 0.3 s kept
+    assert late.latest() == 0.3
+    late.add(7 * s, 7 * s + 1_000_000)                     # 4.7 s on: forgotten
+    assert late.latest() == 0.001
+    late.add(8 * s, 8 * s + 5 * s)                         # 5 s: a clock, not a delay
+    late.add(8 * s, 8 * s - 1_000)
+    late.add(None, 8 * s)
+    assert late.latest() == 0.001
+    assert DRAIN_LATE_FACTOR * 0.3 > 0.25

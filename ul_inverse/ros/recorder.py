@@ -49,8 +49,15 @@ DISCOVERY_PERIOD_S = 0.2
 # hold no more of them: a spin returns at once while anything waits), at most DRAIN_MAX_S
 # [s]. By what comes, not a fixed time: on a busy machine 0.3 s took only part of what the
 # readers held (the last 17 of 300 messages, acknowledged by the reader, were lost)
+# The quiet time grows with how late messages have been coming (sent -> received, the
+# middleware's times): DRAIN_LATE_FACTOR times the latest of the last 2 to 4 s, at most
+# DRAIN_QUIET_MAX_S (a lateness beyond it is taken for another host's clock, not counted).
+# Beside another copy of the test suite 0.25 s of quiet lost the last 43 of 1508 messages
+# sent before a stop, still on their way.
 DRAIN_S = 0.3
 DRAIN_QUIET_S = 0.25
+DRAIN_LATE_FACTOR = 4.0
+DRAIN_QUIET_MAX_S = 2.0
 DRAIN_MAX_S = 10.0
 READY_PREFIX = 'recorder: recording '
 # while a subscription is replaced (a publisher joined with a weaker QoS): messages
@@ -67,12 +74,38 @@ def drain(executor: Any, node: Any) -> None:
     last = node.received_before_stop
     while rclpy.ok(context=executor.context):
         now = time.monotonic()
+        quiet = max(DRAIN_QUIET_S, min(DRAIN_LATE_FACTOR * node.lateness.latest(),
+                                       DRAIN_QUIET_MAX_S))
         if now - start >= DRAIN_MAX_S or (now - start >= DRAIN_S
-                                          and now - last_change >= DRAIN_QUIET_S):
+                                          and now - last_change >= quiet):
             return
         executor.spin_once(timeout_sec=0.01)
         if node.received_before_stop != last:
             last, last_change = node.received_before_stop, time.monotonic()
+
+
+class Lateness:
+    """The latest sent -> received time [s] of the messages of the last 2 to 4 s (two
+    windows of 2 s, the current and the one before); one beyond DRAIN_QUIET_MAX_S or
+    negative is left out (the sender's clock is another host's)."""
+
+    WINDOW_NS = 2_000_000_000
+    MAX_NS = int(DRAIN_QUIET_MAX_S * 1e9)
+
+    def __init__(self) -> None:
+        self.start_ns, self.now_max, self.before_max = 0, 0, 0
+
+    def add(self, sent_ns: int | None, received_ns: int | None) -> None:
+        if not sent_ns or not received_ns or not 0 <= received_ns - sent_ns <= self.MAX_NS:
+            return
+        if received_ns - self.start_ns >= self.WINDOW_NS:
+            gone = received_ns - self.start_ns >= 2 * self.WINDOW_NS
+            self.start_ns, self.before_max = received_ns, 0 if gone else self.now_max
+            self.now_max = 0
+        self.now_max = max(self.now_max, received_ns - sent_ns)
+
+    def latest(self) -> float:
+        return max(self.now_max, self.before_max) / 1e9
 
 
 @dataclass
@@ -110,6 +143,7 @@ class RecorderNode(Node):
         self.received = 0
         self.stop_ns: int | None = None       # set by drain(): wall time of the stop
         self.received_before_stop = 0         # messages sent before it, taken after it
+        self.lateness = Lateness()            # how late messages come (the drain's quiet)
         self.skipped: set[str] = set()
         self.recording: dict[str, Recorded] = {}
         self.sim_time = bool(self.get_parameter('use_sim_time').value)
@@ -202,6 +236,7 @@ class RecorderNode(Node):
             rec.seen[key] = None
             if len(rec.seen) > DEDUPE_MAX:
                 rec.seen.popitem(last=False)
+        self.lateness.add(info.get('source_timestamp'), info.get('received_timestamp'))
         if self.sim_time:
             log_time = self.get_clock().now().nanoseconds
         else:
