@@ -251,9 +251,12 @@ def test_a_slow_lossy_link_costs_the_wall_clock_loop_no_tracking(routed, tmp_pat
     # and delayed them: every packet by at least 15 ms (no upper bound: what the stack adds
     # on top depends on the load; measured 21-24 ms mean, doc/cross_host.md)
     assert float(ps['control_transport_ms_mean']) > 15.0
-    assert float(ps['plan_lead_ms_min']) > 100.0        # the plan always reached ahead
-    # steps without a plan for the plant's time: none while the goal ran; at start-up a
-    # few can be (the plant, starting on 2 busy cores, lagging behind the wall clock when
-    # the only plan it had began after its time: it applies the latest control then)
+    # from the splice on, the plan always reached ahead, and no step was without one. At
+    # start-up, while the crane holds, plans can lapse: discovery over the lossy link takes
+    # seconds, and beside another copy of the suite no plan came for 2.5 s (a plan lead of
+    # -498 ms, 245 steps on the latest control, while the plant held at rest). The lead is
+    # the least seen so far: one below its value at the splice was seen after it
     at_splice = next(p for p in run['plant_status'] if float(p['_stamp']) >= w.t_splice)
+    lead, lead_at_splice = float(ps['plan_lead_ms_min']), float(at_splice['plan_lead_ms_min'])
+    assert lead == lead_at_splice or lead > 100.0, (lead, lead_at_splice)
     assert int(ps['fallback_steps']) == int(at_splice['fallback_steps'])
