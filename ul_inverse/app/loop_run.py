@@ -17,7 +17,9 @@ from .scenarios import Scenario
 SETTLE_AFTER = 2.0          # s simulated after the goal's end
 GOAL_AT = 0.5               # s, the demo goal's start (header.stamp, simulated time)
 START_TIMEOUT = 60.0        # s wall for the processes to come up
-# the recorder must have subscribed to these before the clock starts
+# the recorder must have subscribed to these, and matched their publishers, before the
+# clock starts (beside another copy of the suite a recorder that had only subscribed missed
+# the first 0.6 s of control)
 RECORDED_FIRST = ('/control', '/predicted_state', '/plan', '/control_plan',
                   '/feedforward/status', '/joint_states', '/outputs', '/applied_control',
                   '/clock')
@@ -120,6 +122,9 @@ def _run(loop, sc: Scenario, bag: Path, goal_args: list[str], early_goals, extra
             raise LoopError(f'{name} did not start; log:\n{loop.tail(name)}')
     for topic in RECORDED_FIRST:
         loop.wait_for_log('recorder', f'recording {topic} ', 10.0)
+    for topic in RECORDED_FIRST:
+        said = f'recorder: matched {topic}'
+        loop.procs['recorder'].wait_for_line(lambda line: line.strip() == said, 10.0)
     loop.start('goal', goal_args)
     _accepted(loop, 'goal')
     cpu_start = dict(loop.cpu)

@@ -60,6 +60,7 @@ DRAIN_LATE_FACTOR = 4.0
 DRAIN_QUIET_MAX_S = 2.0
 DRAIN_MAX_S = 10.0
 READY_PREFIX = 'recorder: recording '
+MATCHED_PREFIX = 'recorder: matched '
 # while a subscription is replaced (a publisher joined with a weaker QoS): messages
 # remembered to write a sample that comes in through both subscriptions once
 DEDUPE_MAX = 10_000
@@ -119,6 +120,7 @@ class Recorded:
     subscription: Any
     retiring: list = field(default_factory=list)
     seen: collections.OrderedDict = field(default_factory=collections.OrderedDict)
+    matched: bool = False           # said once that its subscription matched a publisher
 
 
 @dataclass(frozen=True)
@@ -167,6 +169,7 @@ class RecorderNode(Node):
         for name, types in self.get_topic_names_and_types():
             if name in self.recording:
                 self.follow(name)
+                self.say_matched(name)
                 continue
             if name in self.skipped or not self.wants(name):
                 continue
@@ -176,6 +179,15 @@ class RecorderNode(Node):
             publishers = self.get_publishers_info_by_topic(name)
             if publishers:         # only subscribers so far: wait for a publisher
                 self.subscribe(name, types[0], publishers)
+
+    def say_matched(self, name: str) -> None:
+        """``recorder: matched TOPIC``, once, when its subscription has a publisher matched
+        (what comes from then on is recorded; before, a volatile sample is not sent to it):
+        the positive signal that a run can start (ul_inverse/app/loop_run.py waits for it)."""
+        rec = self.recording[name]
+        if not rec.matched and rec.subscription.get_publisher_count() > 0:
+            rec.matched = True
+            print(f'{MATCHED_PREFIX}{name}', file=sys.stderr, flush=True)
 
     def skip(self, name: str, why: str) -> None:
         self.skipped.add(name)
