@@ -120,9 +120,7 @@ def _run(loop, sc: Scenario, bag: Path, goal_args: list[str], early_goals, extra
     for name, text in (('feedforward', 'holding'), ('plant', 'start at outputs')):
         if not loop.wait_for_log(name, text, START_TIMEOUT):
             raise LoopError(f'{name} did not start; log:\n{loop.tail(name)}')
-    for topic in RECORDED_FIRST:
-        loop.wait_for_log('recorder', f'recording {topic} ', 10.0)
-    for topic in RECORDED_FIRST:
+    for topic in RECORDED_FIRST:       # (said after "recording TOPIC")
         said = f'recorder: matched {topic}'
         loop.procs['recorder'].wait_for_line(lambda line: line.strip() == said, 10.0)
     loop.start('goal', goal_args)
