@@ -14,10 +14,10 @@ from ul_inverse.core.models import get_model
 from ul_inverse.core.problem import Problem
 from ul_inverse.core.solver import solve
 from ul_inverse.core.stepper import Options
-from ul_inverse.core.trajectory import JOIN_ORDER, derivatives_at
+from ul_inverse.core.trajectory import JOIN_ORDER, OnGrid, derivatives_at
 from ul_inverse.loop.gains import Gains, GainsError, configured_gains, gains_from_mapping
 from ul_inverse.loop.goals import Goal, GoalError, check_goal
-from ul_inverse.loop.planner import Planner, PlannerConfig
+from ul_inverse.loop.planner import PAST_KEPT, Planner, PlannerConfig
 from ul_inverse.loop.processes import ros_args, ros_value
 from ul_inverse.loop.simulation import PlanTable, PlantSim, initial_state
 from ul_inverse.paths import config_dir
@@ -110,6 +110,25 @@ def test_rerooted_windows_repeat_the_solution_bit_for_bit(full):
             assert np.array_equal(a.row(j), b.row(j)), (t, j)
 
 
+def test_the_plan_keeps_its_past_as_it_was_planned():
+    """Measured outputs that arrive late are compared with the plan for their time: the
+    rows from PAST_KEPT before the root on are kept, unchanged since they were the present."""
+    p = problem('overhead_crane')
+    pl = Planner(p, PlannerConfig(), t_now=0.0)
+    pl.submit(to(p.model, [1.0, 0.5, -2.0], 3.0, start=0.2), 0.0)
+    seen = {}
+    for t in np.arange(0.0, 5.0, 0.1):
+        pl.replan(t)
+        k = pl.grid_floor(t)
+        seen[k] = pl.row(k).copy()
+        assert pl.k_first == max(k - pl.n_past, -pl.need + 1), (t, pl.k_first)
+    for k, z in seen.items():
+        if k >= pl.k_first:
+            assert np.array_equal(pl.row(k), z), k
+    assert pl.n_past == round(PAST_KEPT / pl.dt)
+    assert sum(k >= pl.k_first for k in seen) == round(PAST_KEPT / 0.1) + 1
+
+
 @pytest.mark.parametrize('name, measured', [
     ('two_mass_rest_to_rest_after_a_hold', 3.7e-9),
     ('overhead_crane_rest_to_rest_after_a_hold', 2.9e-8)])
@@ -141,18 +160,22 @@ def test_the_online_solution_matches_the_offline_solve_of_the_same_motion():
     p = problem('two_mass')
     pl = Planner(p, PlannerConfig(), t_now=0.0)
     rep = pl.submit(to(p.model, [0.5], 2.0, start=0.5), 0.0)
-    for t in np.arange(0.0, 3.0, 0.1):
+    plan = pl.plan          # gamma as spliced (replans trim what lies before their root)
+    for t in np.arange(0.0, 2.0, 0.1):
         pl.replan(t)
     L = layout(p)
-    # offline: the same gamma (the planner's plan) from t = 0.3, at rest there
-    from ul_inverse.core.trajectory import OnGrid as _OnGrid
-    traj = _OnGrid(pl.plan, DT)
+    # offline: the same gamma from t = 0.3, at rest there, to the end of the motion; the
+    # rows held online cover it (the plan's past and the window)
+    traj = OnGrid(plan, DT)
     traj.t0, traj.t_end = 0.3, 2.9
     res = solve(p, traj, Options(dt=DT, method=pl.options.method))
     assert res.success
+    assert pl.k_first <= pl.grid_floor(0.3) and pl.grid_floor(2.9) <= pl.k_last
     rows = np.array([pl.row(pl.grid_floor(t)) for t in res.t])
+    peak = np.max(np.abs(res.u))
+    assert peak > 1.0, peak                     # the move itself, not rest against rest
     err = np.max(np.abs(rows[:, L.u] - res.u))
-    assert err <= 1e-8 * max(1.0, np.max(np.abs(res.u))), err
+    assert err <= 4e-10 * peak, err             # measured: 4.7e-10 N of 3.59 N
     assert rep.t_splice == pytest.approx(0.5)
 
 

@@ -50,6 +50,8 @@ from .window import WindowReport, solve_window
 _FF = defaults(FEEDFORWARD)
 GRID_TOL = 1e-6             # fraction of dt: a time this close to a grid time is on it
 STOP_TIME = 1.0             # s, first try of the stop inserted when a window fails
+PAST_KEPT = 2.0             # s of the plan kept before the root: measured outputs that
+                            # arrive late are compared with what was planned for their time
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -110,6 +112,7 @@ class Planner(GoalSplicing):
         self.k_bdf = METHODS[config.method]
         self.need = max(self.k_bdf, PREDICTOR_DEPTH)
         self.n_window = int(round(config.horizon / config.dt))
+        self.n_past = max(int(round(PAST_KEPT / config.dt)), self.need - 1)
         self.counters = PlannerCounts()
         self.last_window: WindowReport | None = None
         self.last_goal: GoalReport | None = None
@@ -169,6 +172,11 @@ class Planner(GoalSplicing):
         return int(k) if abs(x - k) <= GRID_TOL else int(math.ceil(x))
 
     @property
+    def k_first(self) -> int:
+        """Grid index of the first row held (``PAST_KEPT`` before the root, once there)."""
+        return self._k0
+
+    @property
     def k_last(self) -> int:
         return self._k0 + len(self._rows) - 1
 
@@ -212,8 +220,9 @@ class Planner(GoalSplicing):
                             k_end, self.need)
 
     def _commit(self, k_start: int, new_rows: np.ndarray, keep_from: int) -> None:
-        """Rows: the held ones from ``keep_from`` (minus history) to k_start, then new_rows."""
-        lo = max(min(keep_from, k_start) - self.need + 1 - self._k0, 0)
+        """Rows: the held ones from ``keep_from`` (minus ``n_past`` rows of the plan's past,
+        which hold the method's history) to k_start, then new_rows."""
+        lo = max(min(keep_from, k_start) - self.n_past - self._k0, 0)
         hi = k_start - self._k0 + 1
         self._rows = np.vstack([self._rows[lo:hi], new_rows])
         self._k0 += lo

@@ -277,7 +277,7 @@ class FeedforwardNode(GoalIntake, Node):
         """The plan's outputs at ``t`` (the grid time at or before it), None off the plan."""
         if self.sim:
             k = self.planner.grid_floor(t)
-            z = self.planner.row(k) if self.planner.k_root - 8 <= k <= self.planner.k_last \
+            z = self.planner.row(k) if self.planner.k_first <= k <= self.planner.k_last \
                 else None
         else:
             k0, rows = self.snap

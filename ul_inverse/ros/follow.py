@@ -208,21 +208,28 @@ class FollowOutputsServer:
         return v
 
     def _follow(self, run: Running, t: float) -> None:
+        """Feedback at ``t`` (the plan's present), then the checks. The measured outputs are
+        compared with the plan at their own time; outputs from before the plan's kept past
+        (a plant far behind) are too old to compare: the feedback then carries the plan at
+        ``t`` alone, and the checks wait for newer outputs."""
         t_y, y = self.actual if self.actual is not None else (t, None)
         desired = self.node.desired_outputs(t_y)
-        if desired is None:
-            return
-        fb = self.A.Feedback()
-        fb.stamp = msgs.time_msg(self.node.axis.ns(t_y))
-        fb.output_names = self.names
-        fb.desired = desired.tolist()
-        fb.time_from_start = t - run.t_first
-        fb.time_to_end = run.t_end - t
+        stale = desired is None and y is not None
+        if stale:
+            t_y, y = t, None
+            desired = self.node.desired_outputs(t)
         error = None
-        if y is not None:
-            error = y - desired
-            fb.actual, fb.error = y.tolist(), error.tolist()
-        run.handle.publish_feedback(fb)
+        if desired is not None:
+            fb = self.A.Feedback()
+            fb.stamp = msgs.time_msg(self.node.axis.ns(t_y))
+            fb.output_names = self.names
+            fb.desired = desired.tolist()
+            fb.time_from_start = t - run.t_first
+            fb.time_to_end = run.t_end - t
+            if y is not None:
+                error = y - desired
+                fb.actual, fb.error = y.tolist(), error.tolist()
+            run.handle.publish_feedback(fb)
         if run.stop_end is not None:
             if t >= run.stop_end:
                 run.result = (self.R.CANCELED, f'cancelled: at rest from t={run.stop_end:.6g} s')
@@ -252,9 +259,15 @@ class FollowOutputsServer:
         if within:
             run.result = (self.R.SUCCESSFUL, f'within the goal tolerance at t={t_y:.6g} s')
         elif t > run.t_end + run.time_tol:
-            what = 'no measured outputs (topic outputs)' if off is None else ', '.join(
-                f'{self.names[i]} off by {off[i]:.4g} (tolerance {run.goal_tol[i]:g})'
-                for i in range(self.m) if run.goal_tol[i] > 0 and off[i] > run.goal_tol[i])
+            if off is not None:
+                what = ', '.join(f'{self.names[i]} off by {off[i]:.4g} (tolerance '
+                                 f'{run.goal_tol[i]:g})' for i in range(self.m)
+                                 if run.goal_tol[i] > 0 and off[i] > run.goal_tol[i])
+            elif stale:
+                what = (f'the last measured outputs (topic outputs) are from '
+                        f't={self.actual[0]:.6g} s, before the plan kept')
+            else:
+                what = 'no measured outputs (topic outputs)'
             run.result = (self.R.GOAL_TOLERANCE_VIOLATED,
                           f'not within the goal tolerance {run.time_tol:g} s after the end '
                           f'(t={run.t_end:.6g} s): {what}')
