@@ -91,7 +91,8 @@ def run_phases(args, folder: Path, bag: Path, base_s: float) -> dict:
         loop.start('feedforward', ['feedforward', *ros_args(ff)])
         if not loop.wait_for_log('feedforward', 'holding', 60):
             raise SystemExit('feedforward did not start:\n' + loop.tail('feedforward'))
-        procs = {n: psutil.Process(loop.procs[n].pid) for n in ('feedforward', 'plant')}
+        procs = {n: psutil.Process(loop.procs[n].pid) for n in ('feedforward', 'plant',
+                                                                'recorder')}
         time.sleep(2.0)
         t0 = time.monotonic()
         c0 = {n: p.cpu_times() for n, p in procs.items()}

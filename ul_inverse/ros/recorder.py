@@ -26,11 +26,12 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import InvalidHandle
 from rclpy.node import Node
 
 from ..bag.errors import BagError, DiskFullError
 from ..bag.metadata import Topic
-from ..bag.qos import QosProfile, accepts, for_subscription, from_rclpy, to_rclpy
+from ..bag.qos import DEEP_HISTORY, QosProfile, accepts, for_subscription, from_rclpy, to_rclpy
 from ..bag.schemas import message_class
 from ..bag.writer import FLUSH_PERIOD_S, BagSink, BagWriter, WriterOptions
 from .common import StopFlag, make_executor, ros_session, spin, split_ros_args
@@ -59,6 +60,14 @@ DRAIN_QUIET_S = 0.25
 DRAIN_LATE_FACTOR = 4.0
 DRAIN_QUIET_MAX_S = 2.0
 DRAIN_MAX_S = 10.0
+# after the executor wakes for a message, the recorder waits this long and then takes every
+# message waiting on any topic (RecorderNode.take_ready) [s]: an executor turn per message
+# was most of its CPU, and the loop's nodes send 3-5 topics at each tick, 5 ms apart (a
+# wall-clock crane loop, all its topics, idle: 0.57-0.62 of a core -> 0.20-0.21). The
+# readers' queues (DEEP_HISTORY, 1000) hold 4 ms of any rate below 250 kHz; the log times
+# are the middleware's receive times, not the take's. On the wall clock only: under sim
+# time a message's log time is the clock when it is taken
+BATCH_S = 0.004
 READY_PREFIX = 'recorder: recording '
 MATCHED_PREFIX = 'recorder: matched '
 # while a subscription is replaced (a publisher joined with a weaker QoS): messages
@@ -81,6 +90,8 @@ def drain(executor: Any, node: Any) -> None:
                                           and now - last_change >= quiet):
             return
         executor.spin_once(timeout_sec=0.01)
+        if not node.sim_time:
+            node.take_ready()
         if node.received_before_stop != last:
             last, last_change = node.received_before_stop, time.monotonic()
 
@@ -179,6 +190,26 @@ class RecorderNode(Node):
             publishers = self.get_publishers_info_by_topic(name)
             if publishers:         # only subscribers so far: wait for a publisher
                 self.subscribe(name, types[0], publishers)
+
+    def take_ready(self) -> int:
+        """Write every message waiting in any recorded subscription, not only the one the
+        executor woke for (see BATCH_S). Order within a topic is kept (one queue, taken in
+        order). At most a queue's depth from each (a sender faster than the takes does not
+        hold the executor off: the discovery and the stop). Returns how many were taken."""
+        taken = 0
+        for rec in list(self.recording.values()):
+            for sub in (rec.subscription, *rec.retiring):
+                for _ in range(DEEP_HISTORY):
+                    try:
+                        with sub.handle:
+                            got = sub.handle.take_message(sub.msg_type, sub.raw)
+                    except InvalidHandle:       # destroyed meanwhile (a retired one)
+                        break
+                    if got is None:
+                        break
+                    sub.callback(*got)
+                    taken += 1
+        return taken
 
     def say_matched(self, name: str) -> None:
         """``recorder: matched TOPIC``, once, when its subscription has a publisher matched
@@ -333,7 +364,13 @@ def record(writer: BagSink, options: RecorderOptions, ros_args: Sequence[str] = 
             return node.full or (deadline is not None and time.monotonic() >= deadline)
 
         try:
-            reason = spin(executor, stop, until=done, on_tick=writer.maybe_flush)
+            def on_tick() -> None:
+                if not node.sim_time:       # (under sim time the log time is the clock
+                    time.sleep(BATCH_S)     # at the take: taken one by one, as they come)
+                    node.take_ready()
+                writer.maybe_flush()
+
+            reason = spin(executor, stop, until=done, on_tick=on_tick)
             if reason == 'signal' and not node.full:
                 drain(executor, node)
         except DiskFullError as exc:
