@@ -175,13 +175,11 @@ class FeedforwardNode(GoalIntake, Node):
         self.plan_lock = threading.RLock()      # the planner: its thread and the action's
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.pub_control = self.create_publisher(JointState, 'control',
-                                                  msgs.STREAM_DEPTH)
-        self.pub_state = self.create_publisher(JointState, 'predicted_state',
-                                                msgs.STREAM_DEPTH)
-        self.pub_plan = self.create_publisher(JointTrajectory, 'plan', latched)
-        self.pub_control_plan = self.create_publisher(JointTrajectory, 'control_plan',
-                                                      latched)
+        self.pub_control = msgs.publisher(self, JointState, 'control', msgs.STREAM_DEPTH)
+        self.pub_state = msgs.publisher(self, JointState, 'predicted_state',
+                                        msgs.STREAM_DEPTH)
+        self.pub_plan = msgs.publisher(self, JointTrajectory, 'plan', latched)
+        self.pub_control_plan = msgs.publisher(self, JointTrajectory, 'control_plan', latched)
         self.pub_status = msgs.StatusPublisher(self, self.model.name)  # ~/status, /diagnostics
         # goals: one volatile reader, which every sender matches (a transient-local one
         # would make each default publisher warn of incompatible QoS); a sender that may

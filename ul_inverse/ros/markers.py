@@ -33,6 +33,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from ..loop.drawing import Machine
 from ..loop.drawing.parts import Part, quaternion
+from .messages import publisher
 
 FRAME = 'world'
 TOPIC = 'visualization'
@@ -122,7 +123,7 @@ class MarkerPublisher:
         self.namespace = self.machine.system
         self.frame_id = frame_id
         self.period_ns = int(round(period * NS))
-        self.publisher = node.create_publisher(MarkerArray, topic, QOS_DEPTH)
+        self.publisher = publisher(node, MarkerArray, topic, QOS_DEPTH)
         self.desired_path: np.ndarray | None = None
         self.sent = 0
         self._last_ns: int | None = None

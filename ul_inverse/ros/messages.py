@@ -28,6 +28,20 @@ STATUS_LEVEL = {'ok': DiagnosticStatus.OK, 'warn': DiagnosticStatus.WARN,
                 'error': DiagnosticStatus.ERROR}
 
 
+def publisher(node, msg_type: Any, topic: str, qos: Any):
+    """``node.create_publisher`` without rclpy's default QoS event handlers (the warnings
+    of a reader with an incompatible QoS or type): each is a waitable that every executor
+    turn adds to its wait set, and the loop's nodes turn 200-1000 times a second. Measured
+    idle here, a node with a 200 Hz timer and 8 publishers: 0.18-0.23 of a core with them,
+    0.14 without; in a wall-clock crane loop the feedforward 0.39-0.40 -> 0.33-0.34. A
+    reader that does not match is still warned on its own side (rclpy's and rclcpp's
+    default), and our publishers offer reliable delivery (the latched ones transient local
+    too), which every reader's request accepts."""
+    from rclpy.event_handler import PublisherEventCallbacks
+    return node.create_publisher(msg_type, topic, qos, event_callbacks=PublisherEventCallbacks(
+        use_default_callbacks=False))
+
+
 # --- time ------------------------------------------------------------------------------
 
 def stamp_ns(stamp: Any) -> int:
@@ -257,8 +271,8 @@ class StatusPublisher:
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.status = node.create_publisher(DiagnosticArray, '~/status', latched)
-        self.diagnostics = node.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.status = publisher(node, DiagnosticArray, '~/status', latched)
+        self.diagnostics = publisher(node, DiagnosticArray, '/diagnostics', 10)
         self.name = f'{node.get_fully_qualified_name().lstrip("/")}: {hardware_id}'
         self.hardware_id = hardware_id
 

@@ -134,13 +134,13 @@ class PlantNode(Node):
 
     def _make_io(self, p: dict) -> None:
         self.markers = self._markers(p['visualization'])
-        self.pub_js = self.create_publisher(JointState, 'joint_states', msgs.STREAM_DEPTH)
-        self.pub_y = self.create_publisher(JointState, 'outputs', msgs.STREAM_DEPTH)
-        self.pub_u = self.create_publisher(JointState, 'applied_control', msgs.STREAM_DEPTH)
+        self.pub_js = msgs.publisher(self, JointState, 'joint_states', msgs.STREAM_DEPTH)
+        self.pub_y = msgs.publisher(self, JointState, 'outputs', msgs.STREAM_DEPTH)
+        self.pub_u = msgs.publisher(self, JointState, 'applied_control', msgs.STREAM_DEPTH)
         if self.sim_time:       # the clock source: /clock only when simulating time
-            self.pub_clock = self.create_publisher(
-                ClockMsg, '/clock', QoSProfile(depth=msgs.STREAM_DEPTH,
-                                               reliability=ReliabilityPolicy.RELIABLE))
+            self.pub_clock = msgs.publisher(
+                self, ClockMsg, '/clock',
+                QoSProfile(depth=msgs.STREAM_DEPTH, reliability=ReliabilityPolicy.RELIABLE))
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.pub_status = msgs.StatusPublisher(self, self.model.name)  # ~/status, /diagnostics
