@@ -259,7 +259,7 @@ class FakeNode:
     def __init__(self):
         self.publishers = []
 
-    def create_publisher(self, msg_type, topic, qos):
+    def create_publisher(self, msg_type, topic, qos, *, event_callbacks=None):
         pub = FakePublisher(msg_type, topic)
         self.publishers.append(pub)
         return pub
