@@ -90,8 +90,7 @@ def drain(executor: Any, node: Any) -> None:
                                           and now - last_change >= quiet):
             return
         executor.spin_once(timeout_sec=0.01)
-        if not node.sim_time:
-            node.take_ready()
+        node.take_ready()
         if node.received_before_stop != last:
             last, last_change = node.received_before_stop, time.monotonic()
 
@@ -191,12 +190,14 @@ class RecorderNode(Node):
             if publishers:         # only subscribers so far: wait for a publisher
                 self.subscribe(name, types[0], publishers)
 
-    def take_ready(self) -> int:
+    def take_ready(self) -> None:
         """Write every message waiting in any recorded subscription, not only the one the
         executor woke for (see BATCH_S). Order within a topic is kept (one queue, taken in
         order). At most a queue's depth from each (a sender faster than the takes does not
-        hold the executor off: the discovery and the stop). Returns how many were taken."""
-        taken = 0
+        hold the executor off: the discovery and the stop). Not under sim time, where a
+        message's log time is the clock when it is taken: one by one, as they come."""
+        if self.sim_time:
+            return
         for rec in list(self.recording.values()):
             for sub in (rec.subscription, *rec.retiring):
                 for _ in range(DEEP_HISTORY):
@@ -208,8 +209,6 @@ class RecorderNode(Node):
                     if got is None:
                         break
                     sub.callback(*got)
-                    taken += 1
-        return taken
 
     def say_matched(self, name: str) -> None:
         """``recorder: matched TOPIC``, once, when its subscription has a publisher matched
@@ -365,9 +364,9 @@ def record(writer: BagSink, options: RecorderOptions, ros_args: Sequence[str] = 
 
         try:
             def on_tick() -> None:
-                if not node.sim_time:       # (under sim time the log time is the clock
-                    time.sleep(BATCH_S)     # at the take: taken one by one, as they come)
-                    node.take_ready()
+                if not node.sim_time:
+                    time.sleep(BATCH_S)     # let the rest of a tick's messages come
+                node.take_ready()
                 writer.maybe_flush()
 
             reason = spin(executor, stop, until=done, on_tick=on_tick)
