@@ -107,6 +107,17 @@ def statuses_between(run, a: float, b: float) -> list[dict]:
     return [s.values for s in run['status'] if a <= s.received < b]
 
 
+# Fast DDS 2.14 (the Jazzy middleware) locks a shared-memory port's queue with an
+# interprocess mutex whose lock times out after 1000 ms, compiled in
+# (thirdparty/boost/include/boostconfig.hpp: BOOST_INTERPROCESS_TIMEOUT_WHEN_LOCKING_DURATION_MS).
+# A plant SIGKILLed while it holds its port's mutex (taking a message) leaves it locked: the
+# feedforward's next send to it waits that second, and with it the whole process, since
+# rclpy's publish holds the GIL. Seen in 2 of 12 runs beside another copy of the suite: no
+# control for 1.036 s (twice), from within 25 ms of the kill; never idle.
+SHM_LOCK_TIMEOUT = 1.0          # s
+KILL_WINDOW = 0.2               # s either side of the kill: where that wait begins
+
+
 def test_control_keeps_coming_through_the_flood(run):
     """Against a baseline of the same run (the control between the first goal and the
     flood, on the same machine under the same load), not against the clock alone: the rate
@@ -115,20 +126,31 @@ def test_control_keeps_coming_through_the_flood(run):
     within 5x the baseline's or 1 s (measured 38 ms against 13 ms). Times are the control's
     header stamps, when the feedforward published it (its wall clock, to its 1 ms grid),
     not when the recorder, which takes the flood too, got round to it: with another copy of
-    the suite beside it, a 2 s gap in the receive times had failed this test."""
+    the suite beside it, a 2 s gap in the receive times had failed this test.
+
+    The one gap that begins at the plant's SIGKILL may be longer by the middleware's lock
+    timeout (SHM_LOCK_TIMEOUT above): by at most max(0.15 s, 5x the baseline's) beyond it
+    (measured 36 ms beyond it, twice)."""
     t = run['t']
     times = np.sort(run['arrays']['control'].t)
 
-    def rate_and_gap(a, b):
+    def rate_and_gaps(a, b):
         inside = times[(times >= a) & (times < b)]
-        return len(inside) / (b - a), float(np.max(np.diff(inside)))
-    rate0, gap0 = rate_and_gap(t['first'], t['flood'])
-    rate, gap = rate_and_gap(t['flood'], t['flood_end'])
+        return len(inside) / (b - a), inside[:-1], np.diff(inside)
+    rate0, _, gaps0 = rate_and_gaps(t['first'], t['flood'])
+    rate, starts, gaps = rate_and_gaps(t['flood'], t['flood_end'])
+    gap0 = float(gaps0.max())
+    at_kill = np.abs(starts - t['kill']) <= KILL_WINDOW
+    gap = float(gaps[~at_kill].max())
+    gap_kill = float(gaps[at_kill].max()) if at_kill.any() else 0.0
+    bound = max(1.0, 5 * gap0)
     print(f'flood of {run["flood"]["rate"]:.0f} goals/s for {FLOOD_S:g} s: control at '
           f'{rate:.0f} Hz (200 asked; {rate0:.0f} Hz before it, over '
-          f'{t["flood"] - t["first"]:.1f} s), longest gap {1e3 * gap:.0f} ms '
-          f'({1e3 * gap0:.0f} ms before)')
-    assert rate >= 0.25 * rate0 and gap <= max(1.0, 5 * gap0), (rate, rate0, gap, gap0)
+          f'{t["flood"] - t["first"]:.1f} s), longest gap {1e3 * gap:.0f} ms, '
+          f'{1e3 * gap_kill:.0f} ms at the kill ({1e3 * gap0:.0f} ms before)')
+    assert rate >= 0.25 * rate0, (rate, rate0)
+    assert gap <= bound, (gap, gap0)
+    assert gap_kill <= SHM_LOCK_TIMEOUT + max(0.15, 5 * gap0), (gap_kill, gap0)
 
 
 def test_the_status_accounts_for_every_goal_it_received(run):
@@ -232,7 +254,10 @@ def test_a_drop_faster_than_gravity_is_refused_and_the_hoist_carried_out(run):
     late = recv >= t['drop']
     print(f'drop refused; tracking from then on: max {1e3 * err[late].max():.1f} mm, the '
           f'payload ends at {np.round(y, 4).tolist()}')
-    assert err[late].max() < 0.05
+    worst = np.flatnonzero(late)[np.argsort(err[late])[-3:]]
+    assert err[late].max() < 0.05, [  # (once 1000 mm exactly, not reproduced: show where)
+        (f'stamp {tr["t"][k]:.3f} received {recv[k]:.3f}', tr['y'][k].round(4).tolist(),
+         tr['y_d'][k].round(4).tolist()) for k in worst]
     assert np.allclose(y, HOIST, atol=0.02)
 
 
