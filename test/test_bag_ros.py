@@ -538,7 +538,7 @@ def test_a_full_disk_ends_the_recording_with_one_line_and_keeps_the_bag(tmp_path
 
 
 def test_start_recording_from_python_waits_for_topics_and_stops_cleanly(tmp_path, procs):
-    from ul_inverse.ros.recorder import start_recording
+    from ul_inverse.loop.recording import start_recording
     rec = start_recording(tmp_path / 'api.mcap', ['control'], env=procs.env)
     try:
         pub = start_publisher(procs, tmp_path, topics=[['control', 'joint_state']],

@@ -163,7 +163,7 @@ def test_playback_offers_the_recorded_policies_with_a_deep_history():
 
 def test_rclpy_profiles_convert_both_ways():
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-    from ul_inverse.bag.qos import from_rclpy, to_rclpy
+    from ul_inverse.ros.qos import from_rclpy, to_rclpy
     ros = QoSProfile(depth=7, reliability=ReliabilityPolicy.BEST_EFFORT,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
     ours = from_rclpy(ros)

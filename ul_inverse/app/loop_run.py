@@ -111,6 +111,7 @@ def _run(loop, sc: Scenario, bag: Path, goal_args: list[str], early_goals, extra
          ff: dict, pl: dict, timeout: float, sim_duration: float) -> 'RunResult':
     """The processes of ``run_loop`` in ``loop``, in order; the run's result."""
     from ..loop.processes import LoopError, ros_args
+    from ..loop.recording import MATCHED_PREFIX
     t_start = time.monotonic()
     # the recorder on the wall clock: its graph polling runs on its node clock, which
     # under use_sim_time stands still until the plant's clock runs
@@ -121,7 +122,7 @@ def _run(loop, sc: Scenario, bag: Path, goal_args: list[str], early_goals, extra
         if not loop.wait_for_log(name, text, START_TIMEOUT):
             raise LoopError(f'{name} did not start; log:\n{loop.tail(name)}')
     for topic in RECORDED_FIRST:       # (said after "recording TOPIC")
-        said = f'recorder: matched {topic}'
+        said = f'{MATCHED_PREFIX}{topic}'
         loop.procs['recorder'].wait_for_line(lambda line: line.strip() == said, 10.0)
     loop.start('goal', goal_args)
     _accepted(loop, 'goal')

@@ -9,8 +9,7 @@ test_bag_writer). Older bags (version <= 8) used integers; :func:`parse_profiles
 The words and their numbers (those of rmw/types.h) are rosbags' QoS enums.
 
 :class:`QosProfile` is a value of words rather than an rclpy ``QoSProfile``: bags are
-written and read without ROS, and nothing here imports rclpy except :func:`from_rclpy` and
-:func:`to_rclpy`, which convert at the boundary.
+written and read without ROS; ``ul_inverse.ros.qos`` converts at the boundary.
 """
 from __future__ import annotations
 
@@ -192,46 +191,3 @@ def for_playback(offers: Sequence[QosProfile], *, depth: int = DEEP_HISTORY) -> 
 
 def _finite_or_unspecified(t: QosTime) -> QosTime:
     return UNSPECIFIED if t == INFINITE else t
-
-
-# --- rclpy --------------------------------------------------------------------------------
-
-def from_rclpy(profile: Any) -> QosProfile:
-    """From an rclpy ``QoSProfile`` (e.g. ``TopicEndpointInfo.qos_profile``)."""
-    def t(d: Any) -> QosTime:
-        return QosTime(*divmod(int(d.nanoseconds), 1_000_000_000))
-    return QosProfile(
-        history=HISTORY.get(int(profile.history), 'unknown'),
-        depth=int(profile.depth),
-        reliability=RELIABILITY.get(int(profile.reliability), 'unknown'),
-        durability=DURABILITY.get(int(profile.durability), 'unknown'),
-        deadline=t(profile.deadline), lifespan=t(profile.lifespan),
-        liveliness=LIVELINESS.get(int(profile.liveliness), 'unknown'),
-        liveliness_lease_duration=t(profile.liveliness_lease_duration),
-        avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions))
-
-
-def to_rclpy(profile: QosProfile) -> Any:
-    """An rclpy ``QoSProfile``: history system_default or unknown becomes keep_last,
-    liveliness manual_by_node (gone from rclpy) manual_by_topic, another unknown the
-    default."""
-    from rclpy.duration import Duration
-    from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
-                           ReliabilityPolicy)
-
-    def number(words: dict[int, str], word: str, default: int) -> int:
-        found = [k for k, w in words.items() if w == word != 'unknown']
-        return found[0] if found else default
-
-    def duration(t: QosTime) -> Any:
-        return Duration(nanoseconds=t.nanoseconds)
-    liveliness = profile.liveliness.replace('manual_by_node', 'manual_by_topic')
-    return QoSProfile(
-        history=HistoryPolicy(number(HISTORY, profile.history, 0) or 1),
-        depth=max(profile.depth, 1),
-        reliability=ReliabilityPolicy(number(RELIABILITY, profile.reliability, 1)),
-        durability=DurabilityPolicy(number(DURABILITY, profile.durability, 2)),
-        deadline=duration(profile.deadline), lifespan=duration(profile.lifespan),
-        liveliness=LivelinessPolicy(number(LIVELINESS, liveliness, 0)),
-        liveliness_lease_duration=duration(profile.liveliness_lease_duration),
-        avoid_ros_namespace_conventions=profile.avoid_ros_namespace_conventions)

@@ -8,21 +8,17 @@ SIGINT/SIGTERM, ``--duration`` or ``--max-messages``, and finishes the file. Pri
 bag's path on stdout at start; ``recorder: recording TOPIC (TYPE)`` on stderr for each
 topic as its subscription is made.
 
-From Python (the demo): :func:`start_recording` starts it as a process and returns a
-:class:`Recording` whose ``stop()`` ends it cleanly.
+From Python: :func:`ul_inverse.loop.recording.start_recording` starts it as a process
+(without loading rclpy into the caller).
 """
 from __future__ import annotations
 
 import argparse
 import collections
 import functools
-import os
-import subprocess
 import sys
-import threading
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Sequence
 
 from rclpy.clock import Clock, ClockType
@@ -31,10 +27,12 @@ from rclpy.node import Node
 
 from ..bag.errors import BagError, DiskFullError
 from ..bag.metadata import Topic
-from ..bag.qos import DEEP_HISTORY, QosProfile, accepts, for_subscription, from_rclpy, to_rclpy
+from ..bag.qos import DEEP_HISTORY, QosProfile, accepts, for_subscription
 from ..bag.schemas import message_class
 from ..bag.writer import FLUSH_PERIOD_S, BagSink, BagWriter, WriterOptions
+from ..loop.recording import MATCHED_PREFIX, READY_PREFIX
 from .common import StopFlag, make_executor, ros_session, spin, split_ros_args
+from .qos import from_rclpy, to_rclpy
 
 PROG = 'ul-inverse record'
 NODE_NAME = 'recorder'
@@ -68,8 +66,6 @@ DRAIN_MAX_S = 10.0
 # are the middleware's receive times, not the take's. On the wall clock only: under sim
 # time a message's log time is the clock when it is taken
 BATCH_S = 0.004
-READY_PREFIX = 'recorder: recording '
-MATCHED_PREFIX = 'recorder: matched '
 # while a subscription is replaced (a publisher joined with a weaker QoS): messages
 # remembered to write a sample that comes in through both subscriptions once
 DEDUPE_MAX = 10_000
@@ -380,81 +376,6 @@ def record(writer: BagSink, options: RecorderOptions, ros_args: Sequence[str] = 
             executor.remove_node(node)
             node.destroy_node()
     return None
-
-
-@dataclass
-class Recording:
-    """A recorder process started by :func:`start_recording`."""
-    process: subprocess.Popen
-    path: Path
-    topics: dict[str, str] = field(default_factory=dict)     # topic -> type, as subscribed
-    stderr_lines: list[str] = field(default_factory=list)
-    _lock: threading.Lock = field(default_factory=threading.Lock)
-
-    def wait_for_topics(self, names: Sequence[str], timeout: float = 10.0) -> bool:
-        """Until the recorder subscribed to all ``names`` (absolute); False on timeout."""
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            with self._lock:
-                if all(n in self.topics for n in names):
-                    return True
-            if self.process.poll() is not None:
-                return False
-            time.sleep(0.05)
-        return False
-
-    def stop(self, timeout: float = 10.0) -> int:
-        """SIGINT, wait for the bag to be finished; the exit status (kills on timeout)."""
-        import signal
-        if self.process.poll() is None:
-            self.process.send_signal(signal.SIGINT)
-        try:
-            return self.process.wait(timeout)
-        except subprocess.TimeoutExpired:
-            self.process.kill()
-            return self.process.wait()
-
-
-def start_recording(output: str | os.PathLike | None = None, topics: Sequence[str] = (), *,
-                    extra_args: Sequence[str] = (), env: dict[str, str] | None = None,
-                    timeout: float = 20.0) -> Recording:
-    """Start ``ul-inverse record`` as a process of this Python; returns once the bag exists.
-
-    ``extra_args`` e.g. ``['--ros-args', '-r', '__ns:=/robot']``. Stop it with
-    :meth:`Recording.stop`.
-    """
-    cmd = [sys.executable, '-m', 'ul_inverse.app.cli', 'record', *topics]
-    if output is not None:
-        cmd += ['-o', os.fspath(output)]
-    cmd += list(extra_args)
-    process = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                               env=env)
-    line = _readline(process, timeout)
-    if not line:
-        process.wait(5)
-        err = process.stderr.read() if process.stderr else ''
-        raise BagError(f'the recorder did not start: {err.strip().splitlines()[-1] if err.strip() else "no output"}')
-    recording = Recording(process, Path(line.strip()))
-
-    def follow() -> None:
-        assert process.stderr is not None
-        for text in process.stderr:
-            with recording._lock:
-                recording.stderr_lines.append(text.rstrip('\n'))
-                if text.startswith(READY_PREFIX):
-                    name, _, rest = text[len(READY_PREFIX):].strip().partition(' ')
-                    recording.topics[name] = rest.strip('()')
-    threading.Thread(target=follow, daemon=True).start()
-    return recording
-
-
-def _readline(process: subprocess.Popen, timeout: float) -> str:
-    result: list[str] = []
-    reader = threading.Thread(target=lambda: result.append(process.stdout.readline()),
-                              daemon=True)
-    reader.start()
-    reader.join(timeout)
-    return result[0] if result else ''
 
 
 if __name__ == '__main__':

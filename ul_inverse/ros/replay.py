@@ -22,10 +22,11 @@ from rosgraph_msgs.msg import Clock
 
 from ..bag.errors import BagError
 from ..bag.metadata import Topic
-from ..bag.qos import DEEP_HISTORY, for_playback, to_rclpy
+from ..bag.qos import DEEP_HISTORY, for_playback
 from ..bag.schemas import message_class
 from ..bag.reader import BagMessage, BagReader
 from .common import StopFlag, ros_session, split_ros_args
+from .qos import to_rclpy
 
 PROG = 'ul-inverse replay'
 NODE_NAME = 'replay'
