@@ -246,6 +246,10 @@ def test_viz_imports_no_ros():
 class FakePublisher:
     def __init__(self, msg_type, topic):
         self.msg_type, self.topic, self.sent = msg_type, topic, []
+        self.subscribers = 1        # a viewer is there, unless a test says otherwise
+
+    def get_subscription_count(self):
+        return self.subscribers
 
     def publish(self, msg):
         # a copy, as rclpy's publish serializes the message there: the publisher may reuse
@@ -254,7 +258,8 @@ class FakePublisher:
 
 
 class FakeNode:
-    """What MarkerPublisher uses of an rclpy node: create_publisher."""
+    """What MarkerPublisher uses of an rclpy node: create_publisher (and of the publisher:
+    publish, get_subscription_count)."""
 
     def __init__(self):
         self.publishers = []
@@ -359,6 +364,36 @@ def test_arrays_are_throttled_to_the_period_of_the_stamps():
     sent = [mp.publish(q, k * 5_000_000) for k in range(41)]      # 0.2 s in 5 ms cycles
     assert sum(sent) == 6 and sent[0] and sent[8] and not sent[1]
     assert mp.publish(q, 0)        # time went back (a restart): at once
+
+
+def test_nothing_is_built_or_sent_while_nobody_subscribes_then_the_first_array_clears():
+    mp, pub, _ = marker_publisher(period=0.04)
+    q = np.array([0.0, 0.0, 4.0, 0.0, 0.0])
+    pub.subscribers = 0
+    built = []
+    real_build = mp.build
+    mp.build = lambda *a, **k: built.append(1) or real_build(*a, **k)
+    assert not any(mp.publish(q, k * 5_000_000) for k in range(20))
+    assert not pub.sent and not built
+    pub.subscribers = 1                 # a viewer joins: the next cycle sends, DELETEALL first
+    assert mp.publish(q, 20 * 5_000_000)
+    assert len(pub.sent) == 1 and pub.sent[0].markers[0].action == pub.sent[0].markers[0].DELETEALL
+
+
+def test_the_path_markers_points_follow_each_new_path_and_only_then_are_rebuilt():
+    mp, pub, pr = marker_publisher(period=0.0)
+    q = np.array([0.0, 0.0, 4.0, 0.0, 0.0])
+    y1 = np.array([[0.0, 0.0, -4.0], [1.0, 0.5, -3.0]])
+    y2 = np.array([[0.0, 0.0, -4.0], [2.0, 0.5, -3.0], [2.0, 1.0, -2.0]])
+    mp.publish(q, 0, desired_path=y1)
+    held = mp._parts[-1].points
+    mp.publish(q, 5_000_000)                    # the same path: its Point messages kept
+    assert mp._parts[-1].points is held
+    mp.publish(q, 10_000_000, desired_path=y2)  # a new one: new points
+    assert mp._parts[-1].points is not held
+    mp.publish(q, 15_000_000, desired_path=y1)  # and back
+    paths = [[[p.x, p.y, p.z] for p in a.markers[-1].points] for a in pub.sent]
+    assert paths == [y1.tolist(), y1.tolist(), y2.tolist(), y1.tolist()]
 
 
 def test_stamps_may_be_time_messages():

@@ -218,18 +218,9 @@ class FollowOutputsServer:
         if stale:
             t_y, y = t, None
             desired = self.node.desired_outputs(t)
-        error = None
+        error = None if desired is None or y is None else y - desired
         if desired is not None:
-            fb = self.A.Feedback()
-            fb.stamp = msgs.time_msg(self.node.axis.ns(t_y))
-            fb.output_names = self.names
-            fb.desired = desired.tolist()
-            fb.time_from_start = t - run.t_first
-            fb.time_to_end = run.t_end - t
-            if y is not None:
-                error = y - desired
-                fb.actual, fb.error = y.tolist(), error.tolist()
-            run.handle.publish_feedback(fb)
+            self._feedback(run, t, t_y, desired, y, error)
         if run.stop_end is not None:
             if t >= run.stop_end:
                 run.result = (self.R.CANCELED, f'cancelled: at rest from t={run.stop_end:.6g} s')
@@ -237,19 +228,38 @@ class FollowOutputsServer:
         if run.handle.is_cancel_requested:
             self._stop(run, t, 'cancelled')
             return
-        active = run.t_first <= t_y <= run.t_end
-        if active and error is not None and run.path_tol is not None:
-            bad = [i for i in range(self.m)
-                   if run.path_tol[i] > 0 and abs(error[i]) > run.path_tol[i]]
-            if bad:
-                what = ', '.join(f'{self.names[i]} off by {error[i]:+.4g} (tolerance '
-                                 f'{run.path_tol[i]:g})' for i in bad)
-                self._stop(run, t, None)
-                run.result = (self.R.PATH_TOLERANCE_VIOLATED,
-                              f'path tolerance violated at t={t_y:.6g} s: {what}; stopping')
-                return
-        if t < run.t_end:
+        if run.t_first <= t_y <= run.t_end and error is not None and \
+                run.path_tol is not None and self._off_the_path(run, t, t_y, error):
             return
+        if t >= run.t_end:
+            self._at_the_end(run, t, t_y, y, stale)
+
+    def _feedback(self, run: Running, t: float, t_y: float, desired, y, error) -> None:
+        fb = self.A.Feedback()
+        fb.stamp = msgs.time_msg(self.node.axis.ns(t_y))
+        fb.output_names = self.names
+        fb.desired = desired.tolist()
+        fb.time_from_start = t - run.t_first
+        fb.time_to_end = run.t_end - t
+        if y is not None:
+            fb.actual, fb.error = y.tolist(), error.tolist()
+        run.handle.publish_feedback(fb)
+
+    def _off_the_path(self, run: Running, t: float, t_y: float, error) -> bool:
+        """Stops the motion with PATH_TOLERANCE_VIOLATED if an output is off its tolerance."""
+        bad = [i for i in range(self.m)
+               if run.path_tol[i] > 0 and abs(error[i]) > run.path_tol[i]]
+        if not bad:
+            return False
+        what = ', '.join(f'{self.names[i]} off by {error[i]:+.4g} (tolerance '
+                         f'{run.path_tol[i]:g})' for i in bad)
+        self._stop(run, t, None)
+        run.result = (self.R.PATH_TOLERANCE_VIOLATED,
+                      f'path tolerance violated at t={t_y:.6g} s: {what}; stopping')
+        return True
+
+    def _at_the_end(self, run: Running, t: float, t_y: float, y, stale: bool) -> None:
+        """At or after the goal's end: success, or the goal tolerance once time_tol lapsed."""
         if run.goal_tol is None:
             run.result = (self.R.SUCCESSFUL, f'reached the end at t={run.t_end:.6g} s')
             return

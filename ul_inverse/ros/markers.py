@@ -64,7 +64,9 @@ def _ns(stamp: Time) -> int:
 def part_marker(part: Part, marker_id: int, namespace: str, stamp: Time,
                 frame_id: str = FRAME, into: Marker | None = None) -> Marker:
     """The ADD marker of one part (``into``: that marker rewritten, not a new one: building a
-    Marker costs ~0.5 ms in Python, a fifth of the plant's time at 25 arrays a second)."""
+    Marker costs ~0.5 ms in Python, a fifth of the plant's time at 25 arrays a second). A
+    line or point list whose points are those ``into`` already holds keeps its Point
+    messages (the desired path: up to PATH_POINTS of them, new only with a new plan)."""
     m = into if into is not None else Marker()
     m.header.frame_id = frame_id
     m.header.stamp = stamp
@@ -82,11 +84,22 @@ def part_marker(part: Part, marker_id: int, namespace: str, stamp: Time,
         m.scale.x = m.scale.y = m.scale.z = float(part.size[0])
     else:
         m.scale.x, m.scale.y, m.scale.z = (float(s) for s in part.size)
-    if part.kind in ('line', 'points'):
+    if part.kind in ('line', 'points') and not _same_points(m.points, part.points):
         m.points = [Point(x=float(a), y=float(b), z=float(c)) for a, b, c in part.points]
     r, g, b, a = part.color
     m.color = ColorRGBA(r=float(r), g=float(g), b=float(b), a=float(a))
     return m
+
+
+def _same_points(points: Sequence[Point], xyz: Any) -> bool:
+    """Whether the Point messages hold exactly the rows of ``xyz`` (N, 3)."""
+    xyz = np.asarray(xyz, dtype=float).reshape(-1, 3)
+    if len(points) != len(xyz):
+        return False
+    if not len(points):
+        return True
+    held = np.array([(p.x, p.y, p.z) for p in points], dtype=float)
+    return bool(np.array_equal(held, xyz))
 
 
 def delete_all(namespace: str, stamp: Time, frame_id: str = FRAME) -> Marker:
@@ -167,6 +180,8 @@ class MarkerPublisher:
                or ns - self._last_ns >= self.period_ns)
         if not due:
             return False
+        if self.publisher.get_subscription_count() == 0:
+            return False        # nobody to draw for: building the array is most of the cost
         self.publisher.publish(self.build(q, t))
         self.sent += 1
         self._last_ns = ns
