@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from ul_inverse.app.bagplot import accepted_goals, collect, goal_digest
@@ -66,3 +67,20 @@ def test_the_digest_is_the_feedforwards_own():
     msg = goal_msg(['x', 'y'], [0.5, 1.25], np.array([[1.0, -2.0], [3.5, 4.0]]),
                    np.zeros((2, 2)), np.zeros((2, 2)), stamp_ns_=1_500_000_001)
     assert goal_digest(msg) == node_digest(msg)
+
+
+def test_the_recorder_got_the_machines_markers_first_clearing_at_most_25_a_second(demo_bag):
+    """The plant builds its markers only for a subscriber (ros/markers.py): the recorder
+    is one, so the bag has them, the first array clearing, at most 25 per second."""
+    with BagReader(demo_bag) as reader:
+        assert '/visualization' in reader.topics
+        decode = decoders(reader)['/visualization']
+        arrays = [decode(m.data) for m in reader.messages(['/visualization'])]
+    assert len(arrays) > 10
+    first = arrays[0].markers
+    assert first[0].action == 3 and all(m.action == 0 for m in first[1:])   # DELETEALL, ADDs
+    assert all(m.action == 0 for a in arrays[1:] for m in a.markers)
+    stamps = np.array([a.markers[-1].header.stamp.sec + 1e-9 * a.markers[-1].header.stamp.nanosec
+                       for a in arrays])
+    assert np.all(np.diff(stamps) >= 0.04 - 1e-9)          # PUBLISH_PERIOD_S
+    assert {m.ns for a in arrays for m in a.markers} == {'two_mass'}

@@ -19,7 +19,8 @@ outputs (N, m), ``set_planned_path`` with coordinates, or ``publish(..., desired
 stays until the next one; none yet: the path marker is a strip of length zero at the
 current output point.
 Arrays are sent at most every ``period`` seconds of the stamps (``PUBLISH_PERIOD_S``;
-0: every call), since the plant's cycle (5 ms) is faster than a viewer needs.
+0: every call), since the plant's cycle (5 ms) is faster than a viewer needs, and only
+while something subscribes to the topic.
 """
 from __future__ import annotations
 
