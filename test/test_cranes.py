@@ -249,8 +249,13 @@ def test_a_payload_dropped_faster_than_gravity_is_refused_as_a_slack_rope(system
     assert result.status == 'infeasible'
     assert result.t_fail == pytest.approx(expected, abs=1e-9)
     assert result.t[-1] < result.t_fail
-    assert re.match(r"infeasible at t=0\.5\d* s: slack rope: the rope tension is not positive "
-                    r"\(the payload would need z'' <= -g\) \(rope_tension = -", result.message)
+    found = re.fullmatch(r"infeasible at t=0\.5\d* s: slack rope: the rope tension is not "
+                         r"positive \(the payload would need z'' <= -g\) \(the motion's "
+                         r"z'' \+ g = (-[0-9.e-]+)\)", result.message)
+    assert found, result.message
+    # the margin on the motion itself, before the solve: z'' + g at that time
+    w_z = motion.derivative(np.array([result.t_fail]), 2)[0, 2] + G
+    assert float(found.group(1)) == pytest.approx(w_z, rel=1e-3)
 
 
 @pytest.mark.parametrize('system, y0', [('overhead_crane', [1.0, 0.0, -2.0]),
@@ -262,8 +267,11 @@ def test_a_payload_lifted_above_the_trolley_is_refused_for_its_rope_length(syste
     expected = first_grid_time(grid, motion.derivative(grid, 0)[:, 2] > 0)
     assert result.status == 'infeasible'
     assert result.t_fail == pytest.approx(expected, abs=1e-9)
-    assert re.match(r'infeasible at t=1\.7\d* s: rope length not positive: .* '
-                    r'\(rope_length = -', result.message)
+    found = re.fullmatch(r"infeasible at t=1\.7\d* s: rope length not positive: .* "
+                         r"\(the motion's -z = (-[0-9.e-]+)\)", result.message)
+    assert found, result.message
+    z = motion.derivative(np.array([result.t_fail]), 0)[0, 2]
+    assert float(found.group(1)) == pytest.approx(-z, rel=1e-3)
 
 
 def test_a_rotary_trolley_driven_through_the_mast_is_refused():
@@ -291,30 +299,29 @@ def test_a_vertical_drop_from_t0_is_refused_as_a_slack_rope():
 SIDEWAYS_DROP = RestToRest([0.0, 0.0, -2.0], [3.0, 1.0, -10.0], 0.0, 1.2)
 
 
-def test_a_fast_drop_with_a_sideways_move_fails_as_documented_before_the_rope_goes_slack():
+def test_a_fast_drop_with_a_sideways_move_is_refused_as_a_slack_rope_where_newton_stops():
     """doc/cranes.md, limits of the margins: as z'' -> -g the rope turns horizontal and
-    l = -z |w| / w_z grows without bound; Newton fails ('failed', 'Newton did not
-    converge', with the time) just before the tension could change sign."""
+    l = -z |w| / w_z grows without bound; Newton fails just before the tension could
+    change sign. The motion's own margin (z'' + g > 0, checked before the solve) names the
+    cause at its exact time; the message says where the solve stopped on the way."""
     motion, dt = SIDEWAYS_DROP, 1e-3
     result = solve(problem('overhead_crane'), motion, Options(dt=dt))
     grid = dt * np.arange(1, 1200)
     w_z = motion.derivative(grid, 2)[:, 2] + G
     slack = first_grid_time(grid, w_z <= 0.0)           # 0.130 s
-    assert result.status == 'failed'
-    assert re.fullmatch(r'failed at t=0\.1\d+ s: Newton did not converge', result.message)
-    # measured t_fail = 0.123 s, 7 steps before; l there 5.5 m and growing (2.2 m at 0.1 s)
+    assert result.status == 'infeasible'
+    found = re.fullmatch(r"infeasible at t=(0\.1\d+) s: slack rope: the rope tension is not "
+                         r"positive \(the payload would need z'' <= -g\) \(the motion's z'' "
+                         r"\+ g = -[0-9.e-]+\); the solve stopped before it: failed at "
+                         r"t=(0\.1\d+) s: Newton did not converge", result.message)
+    assert found, result.message
+    assert float(found.group(1)) == pytest.approx(slack, abs=1e-9)
+    # measured t_fail = 0.124 s, 6 steps before; l there 5.5 m and growing (2.2 m at 0.1 s)
+    assert float(found.group(2)) == pytest.approx(result.t_fail, abs=1e-9)
     assert slack - 0.02 <= result.t_fail < slack
     exact = closed_form_of(SIDEWAYS_DROP, 'overhead_crane', result.t)
     assert np.max(np.abs(result.q - exact.q)) <= 1e-8      # measured 6.9e-11
     assert result.q[-1, 2] > 5.0
-
-
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="the documented limit above: the reason given is Newton's failure, "
-                   "not the slack rope")
-def test_a_fast_drop_with_a_sideways_move_is_refused_as_a_slack_rope():
-    result = solve(problem('overhead_crane'), SIDEWAYS_DROP, Options(dt=1e-3))
-    assert result.status == 'infeasible' and 'slack rope' in result.message
 
 
 def write_samples(path, motion, t):

@@ -255,9 +255,11 @@ def test_a_stamped_goal_starts_at_its_stamp_and_a_late_one_now():
     # at rest (the first goal is over): a vertical drop faster than g, refused by the
     # margin; the goal starts at t_now + splice_lead
     (5.0, r'infeasible at t=5\.\d+ s: slack rope: the rope tension is not positive'),
-    # while the payload still moves sideways: the documented limit of the slack-rope margin
-    # (doc/cranes.md): the rope turns horizontal and Newton fails just before
-    (1.0, r'failed at t=1\.\d+ s: Newton did not converge$'),
+    # while the payload still moves sideways: the rope turns horizontal and Newton fails
+    # just before the slack (doc/cranes.md); the motion's own margin names the cause
+    (1.0, r"infeasible at t=1\.\d+ s: slack rope: the rope tension is not positive \(the "
+          r"payload would need z'' <= -g\) \(the motion's z'' \+ g = -[0-9.e-]+\); the solve "
+          r"stopped before it: failed at t=1\.\d+ s: Newton did not converge$"),
 ], ids=['from_rest', 'in_motion'])
 def test_an_infeasible_goal_is_refused_and_the_plan_is_kept(t_now, reason):
     p = problem('overhead_crane')
@@ -283,7 +285,8 @@ def test_a_window_that_cannot_be_solved_brings_the_plan_to_rest_and_says_why():
     assert 'checked up to' in rep.note
     reports = [pl.replan(t) for t in np.arange(0.1, 4.0, 0.1)]
     failed = [r for r in reports if not r.ok]
-    assert failed and failed[0].status in ('infeasible', 'failed')
+    assert failed and failed[0].status == 'infeasible', failed[:1]
+    assert 'slack rope' in failed[0].message, failed[0].message
     assert 'stopping at' in pl.last_error, pl.last_error
     assert all(r.ok for r in reports[reports.index(failed[0]) + 1:])
     assert np.all(np.isfinite(pl._rows))

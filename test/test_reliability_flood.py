@@ -235,16 +235,14 @@ def test_a_restarted_plant_picks_up_the_plan_and_tracks_it(run):
 def test_a_drop_faster_than_gravity_is_refused_and_the_hoist_carried_out(run):
     t = run['t']
     assert run['drop_rc'] == 1, run['logs']['drop']
-    # straight down (the hoist's x, y), faster than gravity: the solver refuses it where the
-    # rope would go slack. Which of three words it finds depends on where the plan is when
-    # the goal comes (after the flood, by the wall clock): the slack-rope margin, the rope
-    # length margin (the payload above the trolley), or Newton's failure where the tension
-    # changes sign within a step (the documented limit of test_cranes.py's strict xfail);
-    # all three were seen here on the same tree. Never the limits or the goal queue.
-    assert re.search(r'refused: the solver cannot follow it: (infeasible at t=\S+ s: (slack '
-                     r'rope: the rope tension is not positive|rope length not positive)|'
-                     r'failed at t=\S+ s: Newton did not converge)',
-                     run['logs']['drop']), run['logs']['drop']
+    # straight down (the hoist's x, y), faster than gravity: the motion's own margin,
+    # z'' + g > 0, is checked before the solve, so the reason is the slack rope wherever the
+    # plan is when the goal comes (after the flood, by the wall clock); the solver may stop
+    # a few steps before it (Newton, as the rope turns horizontal), which the message adds.
+    # Never the limits or the goal queue.
+    assert re.search(r"refused: the solver cannot follow it: infeasible at t=\S+ s: slack rope: "
+                     r"the rope tension is not positive \(the payload would need z'' <= -g\) "
+                     r"\(the motion's z'' \+ g = -", run['logs']['drop']), run['logs']['drop']
     last = run['arrays']['predicted_state'].values['position'][-1]
     planned = run['problem'].Phi(last)
     assert np.allclose(planned, HOIST, atol=1e-3), planned

@@ -58,6 +58,20 @@ class Margin:
 
 
 @dataclass(frozen=True)
+class MotionMargin:
+    """A condition on the desired motion alone: ``value(y, y', y'', p) > 0`` at every time
+    (arrays of N rows in the output order; ``p`` the parameter values by name; returns
+    (N,)). The solver checks it on the motion's grid before it solves: where it fails no
+    solution exists, whatever the solver meets on the way there (Newton's failure as a
+    crane's rope turns horizontal). ``meaning`` says what a violation means;
+    ``uses_velocity``: whether ``value`` reads y' (else it gets None: not evaluated)."""
+    name: str
+    value: Callable[..., np.ndarray]
+    meaning: str
+    uses_velocity: bool = False
+
+
+@dataclass(frozen=True)
 class Symbols:
     """The CasADi symbols handed to ``Model.equations``."""
     q: Any
@@ -90,7 +104,8 @@ class Model:
     for vehicles (where the loop's nodes start by default: the ship under way, the aircraft,
     which cannot rest). ``plant_params``: parameter values the plant simulator uses unless
     told otherwise, where it differs from the inverse model (the aircraft's
-    ``control_forces``).
+    ``control_forces``). ``motion_margins``: conditions on the desired outputs alone
+    (``MotionMargin``), checked before solving.
     A parameter whose default is a bool is a switch (true/false or 1/0; 1.0/0.0 in the
     parameter vector).
     """
@@ -108,6 +123,7 @@ class Model:
     rest_outputs: tuple[float, ...] | None = None   # outputs of a typical rest (analyze, nodes)
     steady_motion: tuple[tuple[float, ...], tuple[float, ...]] | None = None  # (y, y')
     plant_params: Mapping[str, Any] = field(default_factory=dict)   # the plant's defaults
+    motion_margins: tuple[MotionMargin, ...] = ()   # conditions on the motion alone
 
     @property
     def n(self) -> int:

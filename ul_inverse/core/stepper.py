@@ -13,7 +13,7 @@ The driver that starts it and runs it over a whole trajectory is ``solver.solve`
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -109,16 +109,23 @@ class InverseStepper:
 
     def advance(self, traj: Trajectory, steps: int, *, check_margins: bool | None = None
                 ) -> tuple[np.ndarray, np.ndarray, WindowOut]:
-        """``steps`` steps of size dt along ``traj``: (times, z rows, kernel output)."""
+        """``steps`` steps of size dt along ``traj``: (times, z rows, kernel output).
+
+        With the margins checked, the motion's own (``Model.motion_margins``) are checked
+        first over these times: the steps stop before the first time one fails, which is
+        then the failure (status STATUS_MARGIN), also when the solve stops on the way."""
         h = self.options.dt
         t = self.state.t + h * np.arange(1, steps + 1)
         gam, gamdd = traj.derivative(t, 0), traj.derivative(t, 2)
+        check = self.options.check_margins if check_margins is None else check_margins
+        hit = motion_violation(self.problem, traj, t, gam, gamdd) if check else None
+        n_run = steps if hit is None else hit[0]
         st = self.state
         out = self.problem.kernel.window(
-            h=h, k=self.k, p=self.problem.p, gam=gam, gamdd=gamdd, qh=st.qh, vh=st.vh,
-            zp=st.zp, npred=st.npred, rtol=self.options.rtol, atol=self.options.atol,
-            max_iter=self.options.max_iter,
-            check_margins=self.options.check_margins if check_margins is None else check_margins)
+            h=h, k=self.k, p=self.problem.p, gam=gam[:n_run], gamdd=gamdd[:n_run], qh=st.qh,
+            vh=st.vh, zp=st.zp, npred=st.npred, rtol=self.options.rtol,
+            atol=self.options.atol, max_iter=self.options.max_iter,
+            check_margins=check) if n_run else self._no_steps()
         self.counters.add(out)
         st.npred = min(st.npred + out.steps, PREDICTOR_DEPTH)
         st.t = float(self.state.t + h * out.steps) if out.status == STATUS_OK else \
@@ -127,7 +134,23 @@ class InverseStepper:
             self.status = out.status
             self.t_fail = float(t[out.steps])
             self.message = self.describe_failure(out, self.t_fail)
+        if hit is not None:
+            j, mg, value = hit
+            why = (f'infeasible at t={t[j]:.6g} s: {mg.meaning} (the motion\'s {mg.name} = '
+                   f'{value:.4g})')
+            if out.status != STATUS_OK:
+                why += f'; the solve stopped before it: {self.message}'
+            else:
+                out = replace(out, status=STATUS_MARGIN)
+                self.status, self.t_fail = STATUS_MARGIN, float(t[j])
+            self.message, self.infeasible = why, True
         return t, out.z, out
+
+    def _no_steps(self) -> WindowOut:
+        L, ng = self.problem.sym.layout, self.problem.kernel.ng
+        return WindowOut(z=np.zeros((0, L.nz)), margins=np.zeros((0, ng)),
+                         iters=np.zeros(0, dtype=int), steps=0, status=STATUS_OK,
+                         margin_index=-1, evaluations=0, newton_iterations=0)
 
     def describe_failure(self, out: WindowOut, t_fail: float) -> str:
         """The one-line reason; a Newton or singularity failure where a feasibility margin
@@ -144,6 +167,26 @@ class InverseStepper:
             mg, value = violated
             return f'infeasible at t={t_fail:.6g} s: {mg.meaning} ({mg.name} = {value:.4g})'
         return f'failed at t={t_fail:.6g} s: {STATUS_TEXT[out.status]}'
+
+
+def motion_violation(problem: Problem, traj: Trajectory, t: np.ndarray,
+                     gam: np.ndarray | None = None, gamdd: np.ndarray | None = None):
+    """(index into t, MotionMargin, value) of the first of the times ``t`` where one of the
+    model's motion margins is <= 0 (or not finite) along ``traj``, or None. ``gam``,
+    ``gamdd``: the motion and its second derivative at t, if already at hand."""
+    margins = problem.model.motion_margins
+    if not margins or not len(t):
+        return None
+    y = traj.derivative(t, 0) if gam is None else gam
+    ydd = traj.derivative(t, 2) if gamdd is None else gamdd
+    yd = traj.derivative(t, 1) if any(mg.uses_velocity for mg in margins) else None
+    first = None
+    for mg in margins:
+        g = np.asarray(mg.value(y, yd, ydd, problem.params), dtype=float)
+        bad = np.flatnonzero(~(g > 0.0))
+        if bad.size and (first is None or bad[0] < first[0]):
+            first = (int(bad[0]), mg, float(g[bad[0]]))
+    return first
 
 
 def violated_margin(problem: Problem, z: np.ndarray):

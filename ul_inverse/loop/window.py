@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.kernel import STATUS_MARGIN, STATUS_OK
+from ..core.kernel import STATUS_OK
 from ..core.problem import Problem
 from ..core.start import restart_state, restarts
 from ..core.stepper import METHODS, InverseStepper, Options, State
@@ -91,7 +91,7 @@ def solve_window(problem: Problem, options: Options, plan: Piecewise, rows: np.n
     elif out.status == STATUS_OK:
         status, message = 'success', f'solved {steps} steps'
     else:
-        status = 'infeasible' if out.status == STATUS_MARGIN else 'failed'
+        status = 'infeasible' if stepper.infeasible else 'failed'
         message = stepper.message
     report = WindowReport(t_root=k_start * dt, t_end=k_end * dt, steps=steps,
                           status=status, message=message,

@@ -20,7 +20,7 @@ from typing import Any, Mapping
 import casadi as ca
 import numpy as np
 
-from ..model import Equations, Margin, Model, Parameter, Symbols, lagrange
+from ..model import Equations, Margin, Model, MotionMargin, Parameter, Symbols, lagrange
 
 G = 9.81
 
@@ -39,6 +39,17 @@ PARAMETERS = (
 SLACK_ROPE = "slack rope: the rope tension is not positive (the payload would need z'' <= -g)"
 ROPE_LENGTH = ('rope length not positive: the payload would have to reach the trolley or '
                'rise above it')
+
+
+def payload_margins() -> tuple[MotionMargin, ...]:
+    """On the desired payload motion alone (doc/cranes.md, limits of the margins): the rope
+    pulls the payload towards its suspension point at height 0, m (r'' + g e_z) = S e with
+    S > 0 and e pointing up, so z'' + g > 0 (else the rope would go slack); and the payload
+    below that height, z < 0 (the rope length l = -z |r'' + g e_z| / (z'' + g) > 0). Near
+    z'' + g = 0 with a sideways move the rope turns horizontal and l grows without bound:
+    Newton fails there before the solution's own margins could, and these name the cause."""
+    return (MotionMargin("z'' + g", lambda y, yd, ydd, p: ydd[:, 2] + G, SLACK_ROPE),
+            MotionMargin('-z', lambda y, yd, ydd, p: -y[:, 2], ROPE_LENGTH))
 
 
 def payload(q: Any) -> Any:
@@ -93,6 +104,6 @@ MODEL = Model(
     name='overhead_crane', q_names=('s1', 's2', 'l', 'theta1', 'theta2'),
     v_names=('s1', 's2', 'l', 'theta1', 'theta2'), u_names=('F1', 'F2', 'Mw'),
     output_names=('x', 'y', 'z'), parameters=PARAMETERS, equations=equations,
-    nominal=nominal, rest_outputs=(0.0, 0.0, -4.0),
+    nominal=nominal, rest_outputs=(0.0, 0.0, -4.0), motion_margins=payload_margins(),
     description='overhead trolley crane: girder, trolley, drum, point payload on a rope',
 )

@@ -22,7 +22,8 @@ import casadi as ca
 import numpy as np
 
 from ..model import Equations, Margin, Model, Parameter, Symbols, lagrange
-from .overhead_crane import G, ROPE_LENGTH, SLACK_ROPE, TROLLEY_AND_HOIST, rope_tension
+from .overhead_crane import (G, ROPE_LENGTH, SLACK_ROPE, TROLLEY_AND_HOIST, payload_margins,
+                             rope_tension)
 
 PARAMETERS = (
     Parameter('J_b', 500.0, 'kg m^2', 'jib inertia about the slewing axis', positive=True),
@@ -84,6 +85,6 @@ MODEL = Model(
     name='rotary_crane', q_names=('phi', 's', 'l', 'theta1', 'theta2'),
     v_names=('phi', 's', 'l', 'theta1', 'theta2'), u_names=('Mb', 'F', 'Mw'),
     output_names=('x', 'y', 'z'), parameters=PARAMETERS, equations=equations,
-    nominal=nominal, rest_outputs=(4.0, 1.0, -4.0),
+    nominal=nominal, rest_outputs=(4.0, 1.0, -4.0), motion_margins=payload_margins(),
     description='rotary crane: slewing jib, radial trolley, drum, point payload on a rope',
 )
