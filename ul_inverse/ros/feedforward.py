@@ -190,9 +190,8 @@ class FeedforwardNode(GoalIntake, Node):
                                  QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                                             durability=DurabilityPolicy.VOLATILE))
         if self.sim:
-            self.create_subscription(ClockMsg, '/clock', self.on_clock,
-                                     QoSProfile(depth=10,
-                                                reliability=ReliabilityPolicy.RELIABLE))
+            msgs.subscription(self, ClockMsg, '/clock', self.on_clock,
+                              QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
         else:
             # wall clock: the control timer only publishes from a snapshot of the plan;
             # replans and goals run in a worker thread, so that a long solve never

@@ -143,8 +143,8 @@ class FollowOutputsServer:
         self.running[bytes(handle.goal_id.uuid)] = run
         handle.execute(self.on_execute)     # EXECUTING; the callback runs at the end
         if self.outputs_sub is None:
-            self.outputs_sub = self.node.create_subscription(JointState, 'outputs',
-                                                             self.on_outputs, 10)
+            self.outputs_sub = msgs.subscription(self.node, JointState, 'outputs',
+                                                 self.on_outputs, 10)
         self.node.get_logger().info(f'action goal {run.digest} accepted: ends at '
                                     f't={run.t_end:.6g} s')
 

@@ -42,6 +42,17 @@ def publisher(node, msg_type: Any, topic: str, qos: Any):
         use_default_callbacks=False))
 
 
+def subscription(node, msg_type: Any, topic: str, callback: Any, qos: Any, **kwargs: Any):
+    """``node.create_subscription`` without rclpy's default QoS event handlers, as
+    :func:`publisher`, for the streams the loop's own nodes send each other (each handler a
+    waitable in every executor turn). Not for what users send (``desired_outputs``): there
+    the reader's warning of an incompatible offer is kept."""
+    from rclpy.event_handler import SubscriptionEventCallbacks
+    return node.create_subscription(msg_type, topic, callback, qos,
+                                    event_callbacks=SubscriptionEventCallbacks(
+                                        use_default_callbacks=False), **kwargs)
+
+
 # --- time ------------------------------------------------------------------------------
 
 def stamp_ns(stamp: Any) -> int:

@@ -150,16 +150,15 @@ class PlantNode(Node):
         # until it is repaired), and the plans are what the plant applies anyway
         stream = 10 if self.sim_time else QoSProfile(
             depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
-        self.create_subscription(JointState, 'control', self.on_control, stream)
-        self.create_subscription(JointState, 'predicted_state', self.on_state, stream)
-        self.create_subscription(JointTrajectory, 'plan', self.on_plan, latched)
-        self.create_subscription(JointTrajectory, 'control_plan', self.on_control_plan,
-                                 latched)
+        msgs.subscription(self, JointState, 'control', self.on_control, stream)
+        msgs.subscription(self, JointState, 'predicted_state', self.on_state, stream)
+        msgs.subscription(self, JointTrajectory, 'plan', self.on_plan, latched)
+        msgs.subscription(self, JointTrajectory, 'control_plan', self.on_control_plan, latched)
         if not self.started:
             # the feedforward's latched status says when it has taken a goal (the goal
             # message itself may come before this node has matched its sender)
-            self.create_subscription(DiagnosticArray, 'feedforward/status',
-                                     self.on_ff_status, latched)
+            msgs.subscription(self, DiagnosticArray, 'feedforward/status', self.on_ff_status,
+                              latched)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(1.0 / p['status_rate'], self.publish_status, clock=steady)
         if self.sim_time:
