@@ -73,6 +73,12 @@ def random_state(system, rng):
     return q, rng.uniform(-2, 2, n), u
 
 
+def random_states(system, seed, count=20):
+    """``count`` random (q, v, u) of ``system``, reproducible from ``seed``."""
+    rng = np.random.default_rng(seed)
+    return [random_state(system, rng) for _ in range(count)]
+
+
 def mujoco_dynamics(system, q, v, u):
     """MuJoCo's dense M and qacc at (q, v, u), in the project's coordinate order."""
     model, data = engine(system)
@@ -170,9 +176,7 @@ def link_error(system):
 @pytest.mark.parametrize('system', SYSTEMS)
 def test_the_mass_matrix_is_mujocos_at_random_states(system):
     # measured: 5e-15 (crane), 7e-16 (two links), 4e-16 (one link) relative
-    rng = np.random.default_rng(7)
-    for _ in range(20):
-        q, v, u = random_state(system, rng)
+    for q, v, u in random_states(system, seed=7):
         M_mj, _ = mujoco_dynamics(system, q, v, u)
         M = problem(system).M(q)
         assert np.max(np.abs(M_mj - M)) <= 1e-10 * np.max(np.abs(M))
@@ -181,9 +185,7 @@ def test_the_mass_matrix_is_mujocos_at_random_states(system):
 @pytest.mark.parametrize('system', SYSTEMS)
 def test_the_accelerations_are_mujocos_at_random_states_and_inputs(system):
     # measured: 2.5e-14 (crane), 1.7e-15 (two links), 4e-16 (one link) relative
-    rng = np.random.default_rng(11)
-    for _ in range(20):
-        q, v, u = random_state(system, rng)
+    for q, v, u in random_states(system, seed=11):
         _, a_mj = mujoco_dynamics(system, q, v, u)
         a = problem(system).accel(q, v, u)
         assert np.max(np.abs(a_mj - a)) <= 1e-10 * np.max(np.abs(a))

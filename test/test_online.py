@@ -179,12 +179,19 @@ def test_the_online_solution_matches_the_offline_solve_of_the_same_motion():
     assert rep.t_splice == pytest.approx(0.5)
 
 
-def test_a_goal_is_joined_smoothly_to_the_derivatives_of_the_plan():
+def crane_planner_in_motion(until: float) -> tuple[Problem, Planner]:
+    """The crane's planner on a 6 s move to (2, 1, -3) from t = 0.5, replanned every
+    0.1 s from 0 to before ``until``."""
     p = problem('overhead_crane')
     pl = Planner(p, PlannerConfig(), t_now=0.0)
     pl.submit(to(p.model, [2.0, 1.0, -3.0], 6.0, start=0.5), 0.0)
-    for t in np.arange(0.0, 2.0, 0.1):
+    for t in np.arange(0.0, until, 0.1):
         pl.replan(t)
+    return p, pl
+
+
+def test_a_goal_is_joined_smoothly_to_the_derivatives_of_the_plan():
+    p, pl = crane_planner_in_motion(2.0)
     before = pl.plan
     rep = pl.submit(to(p.model, [0.0, 2.0, -2.0], 4.0), 2.0)
     t_s = rep.t_splice
@@ -204,11 +211,7 @@ def _u_steps(pl: Planner, p: Problem, t0: float, t1: float) -> tuple[np.ndarray,
 
 
 def test_a_goal_replaced_mid_motion_makes_no_jump_in_u_beyond_the_new_motions_own_steps():
-    p = problem('overhead_crane')
-    pl = Planner(p, PlannerConfig(), t_now=0.0)
-    pl.submit(to(p.model, [2.0, 1.0, -3.0], 6.0, start=0.5), 0.0)
-    for t in np.arange(0.0, 3.0, 0.1):
-        pl.replan(t)
+    p, pl = crane_planner_in_motion(3.0)
     rep = pl.submit(to(p.model, [-1.0, 0.0, -1.5], 4.0), 3.0)
     for t in np.arange(3.0, 3.5, 0.1):
         pl.replan(t)
