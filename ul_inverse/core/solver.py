@@ -16,8 +16,8 @@ import numpy as np
 from .kernel import STATUS_OK
 from .problem import Problem
 from .start import StartError, consistent_start, restart_state, restarts
-from .stepper import (Counters, InverseStepper, Options, SolveError, motion_violation,
-                      violated_margin)
+from .stepper import (Counters, InverseStepper, Options, SolveError, motion_message,
+                      motion_violation, violated_margin)
 from .trajectory import Trajectory
 
 
@@ -67,8 +67,7 @@ def solve(problem: Problem, traj: Trajectory, options: Options | None = None, *,
     hit = motion_violation(problem, traj, np.array([t0])) if options.check_margins else None
     if hit is not None:
         _, mg, value = hit
-        return _result(problem, options, 'infeasible', f'infeasible at t={t0:.6g} s: '
-                       f"{mg.meaning} (the motion's {mg.name} = {value:.4g})", t0,
+        return _result(problem, options, 'infeasible', motion_message(t0, mg, value), t0,
                        np.array([t0]), np.zeros((0, L.nz)), np.zeros(0, int), Counters())
     try:
         start = consistent_start(problem, traj, options)

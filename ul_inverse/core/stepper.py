@@ -136,8 +136,7 @@ class InverseStepper:
             self.message = self.describe_failure(out, self.t_fail)
         if hit is not None:
             j, mg, value = hit
-            why = (f'infeasible at t={t[j]:.6g} s: {mg.meaning} (the motion\'s {mg.name} = '
-                   f'{value:.4g})')
+            why = motion_message(float(t[j]), mg, value)
             if out.status != STATUS_OK:
                 why += f'; the solve stopped before it: {self.message}'
             else:
@@ -187,6 +186,11 @@ def motion_violation(problem: Problem, traj: Trajectory, t: np.ndarray,
         if bad.size and (first is None or bad[0] < first[0]):
             first = (int(bad[0]), mg, float(g[bad[0]]))
     return first
+
+
+def motion_message(t: float, mg, value: float) -> str:
+    """The one-line reason of a motion margin failed at ``t``."""
+    return f"infeasible at t={t:.6g} s: {mg.meaning} (the motion's {mg.name} = {value:.4g})"
 
 
 def violated_margin(problem: Problem, z: np.ndarray):
