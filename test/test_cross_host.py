@@ -242,6 +242,7 @@ def test_a_slow_lossy_link_costs_the_wall_clock_loop_no_tracking(routed, tmp_pat
           f'stamp age mean {ps.get("control_stamp_age_ms_mean")} ms; control_plan latency '
           f'mean {ps.get("control_plan_latency_ms_mean")} ms; plan lead min '
           f'{ps.get("plan_lead_ms_min")} ms; {ps.get("fallback_steps")} steps without a plan; '
+          f'plant time behind the wall clock at most {ps.get("wall_lag_ms_max")} ms; '
           f'{ps.get("controls")} controls received ({len(run["control"].t)} recorded); goal '
           f'spliced {w.t_splice - w.t_goal:+.2f} s from its stamp; CPU s {w.cpu}')
     assert tr['samples'] > 100 and len(run['control'].t) > 1000
@@ -255,7 +256,11 @@ def test_a_slow_lossy_link_costs_the_wall_clock_loop_no_tracking(routed, tmp_pat
     # start-up, while the crane holds, plans can lapse: discovery over the lossy link takes
     # seconds, and beside another copy of the suite no plan came for 2.5 s (a plan lead of
     # -498 ms, 245 steps on the latest control, while the plant held at rest). The lead is
-    # the least seen so far: one below its value at the splice was seen after it
+    # the least seen so far: one below its value at the splice was seen after it. (Once,
+    # beside more than one other copy of the suite, 54 steps after the splice had no plan,
+    # with a least lead of +243 ms: the plant, held up for ~1.7 s, caught up on the plan it
+    # held before it took the newer ones. It now takes them while catching up:
+    # test_loop_hold_up.py.)
     at_splice = next(p for p in run['plant_status'] if float(p['_stamp']) >= w.t_splice)
     lead, lead_at_splice = float(ps['plan_lead_ms_min']), float(at_splice['plan_lead_ms_min'])
     assert lead == lead_at_splice or lead > 100.0, (lead, lead_at_splice)

@@ -50,6 +50,15 @@ from .params import (declare, declare_model, declare_settings, float_list, model
                      refuse_changes)
 
 RESEND_S = 0.2      # s (wall): a tick not answered by then is sent again
+# On the wall clock, a plant that was held up (a busy core) catches up at most this much of
+# its time per timer call, so that the plans that came meanwhile are taken between the
+# calls: caught up in one go, it would run past the held plans' end before taking the
+# plan made for the times it is catching up on (measured: a plant stopped 1.9 s then ran
+# 33 steps without a plan, the newest plan starting 39 ms after its time)
+CATCH_UP_S = 0.02
+# plans kept by the subscription until taken (10 Hz replanning: 2 s of them), so that
+# after a hold-up the plans for the times caught up on are there, not only the newest
+PLAN_DEPTH = 20
 GAINS_USAGE = (('gains.<input>.<name>', '[kp, kd] of an input on a coordinate or output '
                 '(defaults: config/gains/<system>.yaml)'),)
 
@@ -113,6 +122,8 @@ class PlantNode(Node):
         now = 0 if self.sim_time else self.get_clock().now().nanoseconds
         self.t0_ns = now - now % self.period_ns
         self.t_ns = self.t0_ns
+        self.catch_up_ns = max(int(CATCH_UP_S * 1e9), self.period_ns)
+        self.lag_ns_max = 0         # wall clock: most its time was behind, less a period
         self.answered_ns = -1       # stamp of the latest control received
         self.any_answer = False
         # wall time the current tick was first sent, and last sent (re-sends)
@@ -143,6 +154,8 @@ class PlantNode(Node):
                 QoSProfile(depth=msgs.STREAM_DEPTH, reliability=ReliabilityPolicy.RELIABLE))
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        plans = QoSProfile(depth=PLAN_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.pub_status = msgs.StatusPublisher(self, self.model.name)  # ~/status, /diagnostics
         # the stream of "now" samples: under sim_time every answer counts (reliable);
         # on the wall clock the newest one does: best effort, so that over a lossy link
@@ -152,8 +165,8 @@ class PlantNode(Node):
             depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
         msgs.subscription(self, JointState, 'control', self.on_control, stream)
         msgs.subscription(self, JointState, 'predicted_state', self.on_state, stream)
-        msgs.subscription(self, JointTrajectory, 'plan', self.on_plan, latched)
-        msgs.subscription(self, JointTrajectory, 'control_plan', self.on_control_plan, latched)
+        msgs.subscription(self, JointTrajectory, 'plan', self.on_plan, plans)
+        msgs.subscription(self, JointTrajectory, 'control_plan', self.on_control_plan, plans)
         if not self.started:
             # the feedforward's latched status says when it has taken a goal (the goal
             # message itself may come before this node has matched its sender)
@@ -236,6 +249,9 @@ class PlantNode(Node):
         self.lat['control_plan'].add_info(info)
         a = msgs.trajectory_arrays(msg, self.model.u_names)
         if a and a['efforts'] is not None:
+            if self.inputs.plan_u.t is None:
+                self.get_logger().info(f'first control plan from the feedforward, '
+                                       f'{time.monotonic() - self.wall0:.2f} s after start')
             self.inputs.plan_u.update(self._sec(a['t_ns']), a['efforts'])
 
     def _note_control(self, ns: int) -> None:
@@ -260,6 +276,8 @@ class PlantNode(Node):
                   'lockstep_timeouts': self.timeouts}
         if self.inputs.plan_lead is not None:
             values['plan_lead_ms_min'] = 1e3 * self.inputs.plan_lead
+        if not self.sim_time:
+            values['wall_lag_ms_max'] = self.lag_ns_max / 1e6
         for name, lat in self.lat.items():
             values.update(lat.summary(name))
         if self.sim_time:
@@ -335,7 +353,11 @@ class PlantNode(Node):
             self.advance()
 
     def on_wall_timer(self) -> None:
+        """Advance to the wall clock, at most CATCH_UP_S of plant time per call (the next
+        call comes within a period, after the messages that arrived are taken)."""
         now = self.get_clock().now().nanoseconds
+        self.lag_ns_max = max(self.lag_ns_max, now - self.t_ns - self.period_ns)
+        now = min(now, self.t_ns + self.catch_up_ns)
         stop = getattr(self, 'stop', None)      # (node_main's StopFlag: SIGINT, SIGTERM)
         while not self.done and self.t_ns + self.period_ns <= now and \
                 not (stop is not None and stop.requested):
