@@ -18,6 +18,9 @@ tick), advances one ``step_period`` and publishes the next tick: a lockstep that
 deterministic and as fast as the two processes allow (``real_time_factor`` > 0 paces it).
 Without an answer within ``lockstep_timeout`` s (wall) it advances anyway and warns.
 
+Wall clock: a timer every ``step_period`` advances the plant to its clock; held up (a busy
+core), it catches up ``CATCH_UP_S`` per call, taking the plans that came in between.
+
     ul-inverse plant [SYSTEM] [--ros-args -p sim_time:=true -p m:=110.0 ...]
 """
 from __future__ import annotations
