@@ -4,9 +4,10 @@ plans made for the times it missed, not on the one it held before.
 Caught up in one go (before ros/plant.py's CATCH_UP_S), the plant ran on the plan it held
 to near its end before it took a newer one: after a 1.5 s hold-up its least plan lead was
 121-479 ms (this test, six runs: 246, 411, 452 ms; by hand 121, 409, 479 ms), at 1.8 s it
-ran 13-23 steps without a plan (three runs). Catching up 20 ms per timer call, so that the
-messages are taken in between: 1.77-1.88 s and no such step, with the subscription's depth
-of 1 (two runs) as with PLAN_DEPTH's 20 (eight runs); with the depth alone, 277 and 370 ms.
+ran 13-23 steps without a plan (three runs). Catching up 50 ms per call, the messages
+taken in between: 1.50-1.87 s and no such step, caught up in 0.25-0.34 s (0.20-0.22 s in
+one go); at 1.8 s none either (three runs). At 1.95 s, about as far as its plans reach,
+11-13 steps: the plans made while it was stopped never reached it.
 """
 from __future__ import annotations
 
@@ -25,9 +26,14 @@ from ul_inverse.loop.processes import Loop, ros_args
 pytestmark = pytest.mark.ros
 
 HOLD_UP = 1.5           # s the plant is stopped (its plans reach ~1.9 s ahead)
-AFTER = 3.0             # s run on after it
+AFTER = 2.0             # s run on after it has caught up
 TICK = 0.005            # s, the plant's default tick (outputs published every tick)
-LEAD_BOUND = 1000.0     # ms, least plan lead after the hold-up: measured 1774-1879
+LEAD_BOUND = 1000.0     # ms, least plan lead after the hold-up: measured 1499-1879 (idle)
+
+
+def caught_up(plant) -> int:
+    """How many times the plant has logged that it caught up with the wall clock."""
+    return sum('caught up with the wall clock' in line for line in plant.lines())
 
 
 def test_a_plant_held_up_catches_up_on_the_plans_made_meanwhile(tmp_path):
@@ -41,11 +47,19 @@ def test_a_plant_held_up_catches_up_on_the_plans_made_meanwhile(tmp_path):
         assert loop.wait_for_log('plant', 'first control plan from the feedforward', 90.0), \
             loop.tail('plant')
         time.sleep(1.0)             # a second of plans held (10 of them at 10 Hz)
-        pid = loop.procs['plant'].pid
+        plant = loop.procs['plant']
+        pid, caught_up_before = plant.pid, caught_up(plant)    # (start-up can lag too)
         t_stop = time.time()
         os.kill(pid, signal.SIGSTOP)
         time.sleep(HOLD_UP)
         os.kill(pid, signal.SIGCONT)
+        # caught up (its log says so: a positive signal, however busy the machine), then
+        # a while on the wall clock again
+        deadline = time.monotonic() + 120.0
+        while caught_up(plant) == caught_up_before and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert caught_up(plant) > caught_up_before, loop.tail('plant')
+        t_caught_up = time.time()
         time.sleep(AFTER)
         assert loop.procs['plant'].running(), loop.tail('plant')
         for name in ('plant', 'feedforward'):
@@ -59,12 +73,13 @@ def test_a_plant_held_up_catches_up_on_the_plans_made_meanwhile(tmp_path):
     print(f'\nplant stopped {HOLD_UP:g} s: the most its time was behind the wall clock '
           f'{after["wall_lag_ms_max"]} ms; least plan lead {before["plan_lead_ms_min"]} ms '
           f'before, {after["plan_lead_ms_min"]} ms over the run; steps without a plan '
-          f'{before["fallback_steps"]} before, {after["fallback_steps"]} at the end')
+          f'{before["fallback_steps"]} before, {after["fallback_steps"]} at the end; '
+          f'{[x for x in plant.lines() if "caught up" in x][-1].split("]: ")[-1]}')
     # the hold-up happened and the plant saw it (measured 1500.6-1505.6 ms)
     assert float(after['wall_lag_ms_max']) >= 0.95e3 * HOLD_UP
     # it simulated the times it missed, every period of them, and caught up with the wall
     # clock (its outputs are stamped with its own time)
-    assert t_out[-1] >= t_stop + HOLD_UP + AFTER - 0.5, (t_out[-1], t_stop)
+    assert t_out[-1] >= t_caught_up, (t_out[-1], t_caught_up)
     held = (t_out > t_stop - 0.5) & (t_out < t_stop + HOLD_UP + 0.5)
     assert np.max(np.diff(t_out[held])) <= 1.5 * TICK, np.max(np.diff(t_out[held]))
     # no step without a plan after it, and the plans still reached well ahead

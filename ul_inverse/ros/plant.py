@@ -19,7 +19,8 @@ deterministic and as fast as the two processes allow (``real_time_factor`` > 0 p
 Without an answer within ``lockstep_timeout`` s (wall) it advances anyway and warns.
 
 Wall clock: a timer every ``step_period`` advances the plant to its clock; held up (a busy
-core), it catches up ``CATCH_UP_S`` per call, taking the plans that came in between.
+core), it catches up ``CATCH_UP_S`` per call, taking the plans that came in between, and
+calls again at once until it has caught up.
 
     ul-inverse plant [SYSTEM] [--ros-args -p sim_time:=true -p m:=110.0 ...]
 """
@@ -54,11 +55,13 @@ from .params import (declare, declare_model, declare_settings, float_list, model
 
 RESEND_S = 0.2      # s (wall): a tick not answered by then is sent again
 # On the wall clock, a plant that was held up (a busy core) catches up at most this much of
-# its time per timer call, so that the plans that came meanwhile are taken between the
-# calls: caught up in one go, it would run past the held plans' end before taking the
-# plan made for the times it is catching up on (measured: a plant stopped 1.9 s then ran
-# 33 steps without a plan, the newest plan starting 39 ms after its time)
-CATCH_UP_S = 0.02
+# its time per call (then calls again at once), so that the plans that came meanwhile are
+# taken between the calls: caught up in one go, it would run past the held plans' end
+# before taking the plan made for the times it is catching up on (measured: a plant
+# stopped 1.9 s then ran 33 steps without a plan, the newest plan starting 39 ms after
+# its time)
+CATCH_UP_S = 0.05
+HELD_UP_S = 0.5     # s behind the wall clock that is logged once caught up
 # plans kept by the subscription until taken (10 Hz replanning: 2 s of them), so that
 # after a hold-up the plans for the times caught up on are there, not only the newest
 PLAN_DEPTH = 20
@@ -127,6 +130,7 @@ class PlantNode(Node):
         self.t_ns = self.t0_ns
         self.catch_up_ns = max(int(CATCH_UP_S * 1e9), self.period_ns)
         self.lag_ns_max = 0         # wall clock: most its time was behind, less a period
+        self.held_up: list | None = None    # [since (monotonic), most lag ns] while behind
         self.answered_ns = -1       # stamp of the latest control received
         self.any_answer = False
         # wall time the current tick was first sent, and last sent (re-sends)
@@ -181,6 +185,7 @@ class PlantNode(Node):
             self.create_timer(0.05, self.on_watchdog, clock=steady)
         else:
             self.create_timer(self.period_ns / 1e9, self.on_wall_timer)
+            self.catch_up = self.create_guard_condition(self.on_wall_timer)
 
     def _saturation_phrase(self) -> str:
         if self.limits is None or not self.limits.inputs:
@@ -356,15 +361,29 @@ class PlantNode(Node):
             self.advance()
 
     def on_wall_timer(self) -> None:
-        """Advance to the wall clock, at most CATCH_UP_S of plant time per call (the next
-        call comes within a period, after the messages that arrived are taken)."""
+        """Advance to the wall clock, at most CATCH_UP_S of plant time per call. Still
+        behind, it triggers ``catch_up``, whose call (this one again) the executor makes
+        right after taking the messages that came meanwhile, not a period later."""
         now = self.get_clock().now().nanoseconds
-        self.lag_ns_max = max(self.lag_ns_max, now - self.t_ns - self.period_ns)
-        now = min(now, self.t_ns + self.catch_up_ns)
+        lag = now - self.t_ns - self.period_ns
+        self.lag_ns_max = max(self.lag_ns_max, lag)
+        if lag >= HELD_UP_S * 1e9 and self.held_up is None:
+            self.held_up = [time.monotonic(), lag]
+        elif self.held_up is not None:
+            self.held_up[1] = max(self.held_up[1], lag)
+        until = min(now, self.t_ns + self.catch_up_ns)
         stop = getattr(self, 'stop', None)      # (node_main's StopFlag: SIGINT, SIGTERM)
-        while not self.done and self.t_ns + self.period_ns <= now and \
+        while not self.done and self.t_ns + self.period_ns <= until and \
                 not (stop is not None and stop.requested):
             self.advance()
+        if not self.done and self.t_ns + self.period_ns <= now and \
+                not (stop is not None and stop.requested):
+            self.catch_up.trigger()
+        elif self.held_up is not None:
+            since, lag = self.held_up
+            self.held_up = None
+            self.get_logger().info(f'caught up with the wall clock: held up {lag / 1e9:.2f} s, '
+                                   f'caught up in {time.monotonic() - since:.2f} s')
 
     # --- simulation -----------------------------------------------------------------
     def advance(self) -> None:
