@@ -10,7 +10,7 @@ from ul_inverse.core.limits import limits_path
 from ul_inverse.core.models import get_model
 from ul_inverse.core.problem import Problem
 from ul_inverse.core.trajectory import RestToRest
-from ul_inverse.loop.goal_limits import node_limits
+from ul_inverse.loop.goal_limits import newly_saturated, node_limits, saturation_phrase
 from ul_inverse.loop.goals import Goal, GoalError
 from ul_inverse.loop.planner import Planner, PlannerConfig
 
@@ -271,3 +271,17 @@ def test_positions_alone_at_rest_then_too_fast_are_retimed_within_the_limits(spa
     assert 3.0 + GOAL_AT < report.t_end < 6.0 + GOAL_AT     # measured 4.816 s (both)
     tt, u = plan_inputs(pl, report.t_end + 1.0)
     assert within_file_limits(model, tt, u) <= 0.0
+
+
+def test_the_plants_saturation_lines_name_the_limits_of_the_file():
+    model = get_model('overhead_crane')
+    shipped = yaml.safe_load(open(limits_path('overhead_crane')))
+    limits = node_limits(model, '')
+    phrase = saturation_phrase(limits)
+    for name in model.u_names:
+        lo, hi = shipped['limits'][name]
+        assert f'{name} [{lo:g}, {hi:g}]' in phrase, phrase
+    assert saturation_phrase(None) == 'inputs not limited'
+    assert newly_saturated(model.u_names, [3, 0, 0], [3, 0, 0], limits) is None
+    assert newly_saturated(model.u_names, [4, 0, 2], [3, 0, 0], limits) == (
+        f'inputs saturated since the last status: F1, Mw (at the limits of {limits.where})')

@@ -55,6 +55,24 @@ def node_limits(model, spec: str) -> Limits | None:
     return limits
 
 
+def saturation_phrase(limits: Limits | None) -> str:
+    """What the plant saturates, for its start-up line."""
+    if limits is None or not limits.inputs:
+        return 'inputs not limited'
+    return 'inputs saturated at ' + ', '.join(
+        f'{name} [{lo:g}, {hi:g}]' for name, (lo, hi) in limits.inputs.items())
+
+
+def newly_saturated(names, counts, counts_before, limits: Limits | None) -> str | None:
+    """The plant's status message when inputs saturated since the last status (their
+    saturated-step counts grew), else None."""
+    cut = [name for name, now, then in zip(names, counts, counts_before) if now > then]
+    if not cut:
+        return None
+    return (f'inputs saturated since the last status: {", ".join(cut)} (at the limits of '
+            f'{limits.where if limits is not None else "?"})')
+
+
 def with_reserve(limits: Limits | None, share: float) -> Limits | None:
     """The limits the feedforward plans within: each input range narrowed by ``share`` of
     its span at both ends and each rate limit by ``share`` of it, so that the plant's

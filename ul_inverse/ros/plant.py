@@ -19,8 +19,8 @@ deterministic and as fast as the two processes allow (``real_time_factor`` > 0 p
 Without an answer within ``lockstep_timeout`` s (wall) it advances anyway and warns.
 
 Wall clock: a timer every ``step_period`` advances the plant to its clock; held up (a busy
-core), it catches up ``CATCH_UP_S`` per call, taking the plans that came in between, and
-calls again at once until it has caught up.
+core), it catches up in pieces, taking the plans that came in between, and calls again at
+once until it has caught up (:mod:`ul_inverse.loop.pacing`).
 
     ul-inverse plant [SYSTEM] [--ros-args -p sim_time:=true -p m:=110.0 ...]
 """
@@ -40,9 +40,10 @@ from trajectory_msgs.msg import JointTrajectory
 
 from ..core.problem import Problem
 from ..loop.gains import default_gains, gain_targets, gains_from_mapping
-from ..loop.goal_limits import node_limits
+from ..loop.goal_limits import newly_saturated, node_limits, saturation_phrase
 from ..loop.latency import LatencyStats, MessageLatency
 from ..loop.mujoco_plant import make_engine
+from ..loop.pacing import Pacing
 from ..loop.plant_inputs import PlantInputs
 from ..loop.settings import PLANT
 from ..loop.simulation import initial_state
@@ -54,17 +55,7 @@ from .params import (declare, declare_model, declare_settings, float_list, model
                      refuse_changes)
 
 RESEND_S = 0.2      # s (wall): a tick not answered by then is sent again
-# On the wall clock, a plant that was held up (a busy core) catches up at most this much of
-# its time per call (then calls again at once), so that the plans that came meanwhile are
-# taken between the calls: caught up in one go, it would run past the held plans' end
-# before taking the plan made for the times it is catching up on (measured: a plant
-# stopped 1.9 s then ran 33 steps without a plan, the newest plan starting 39 ms after
-# its time)
-CATCH_UP_S = 0.05
-HELD_UP_S = 0.5     # s behind the wall clock that is logged once caught up
-# plans kept by the subscription until taken (10 Hz replanning: 2 s of them), so that
-# after a hold-up the plans for the times caught up on are there, not only the newest
-PLAN_DEPTH = 20
+PLAN_DEPTH = 20     # plans kept until taken: after a hold-up, those for its times too
 GAINS_USAGE = (('gains.<input>.<name>', '[kp, kd] of an input on a coordinate or output '
                 '(defaults: config/gains/<system>.yaml)'),)
 
@@ -80,7 +71,7 @@ class PlantNode(Node):
         self.problem = Problem(model, model_values(model, values))
         self.nominal = Problem(model, {k: v for k, v in values.items()
                                        if k in model.structural})
-        p = self._declare_settings()
+        p = declare_settings(self, PLANT)
         self._make_sim(p)
         self._make_io(p)
         self.publish_state(self.t_ns, None)
@@ -93,7 +84,7 @@ class PlantNode(Node):
             + (f', own parameters {own}' if own else '') + ', '
             f'{self.engine_note} at {p["rate"]:g} Hz, tick {self.period_ns / 1e9:g} s, '
             f'{"simulated time (lockstep)" if self.sim_time else "wall clock"}, '
-            f'{self._saturation_phrase()}; '
+            f'{saturation_phrase(self.limits)}; '
             f'gains {self.sim.gains.as_mapping(model)}')
 
     def _make_sim(self, p: dict) -> None:
@@ -128,9 +119,7 @@ class PlantNode(Node):
         now = 0 if self.sim_time else self.get_clock().now().nanoseconds
         self.t0_ns = now - now % self.period_ns
         self.t_ns = self.t0_ns
-        self.catch_up_ns = max(int(CATCH_UP_S * 1e9), self.period_ns)
-        self.lag_ns_max = 0         # wall clock: most its time was behind, less a period
-        self.held_up: list | None = None    # [since (monotonic), most lag ns] while behind
+        self.pacing = Pacing(self.period_ns)    # on the wall clock (loop/pacing.py)
         self.answered_ns = -1       # stamp of the latest control received
         self.any_answer = False
         # wall time the current tick was first sent, and last sent (re-sends)
@@ -187,24 +176,12 @@ class PlantNode(Node):
             self.create_timer(self.period_ns / 1e9, self.on_wall_timer)
             self.catch_up = self.create_guard_condition(self.on_wall_timer)
 
-    def _saturation_phrase(self) -> str:
-        if self.limits is None or not self.limits.inputs:
-            return 'inputs not limited'
-        return 'inputs saturated at ' + ', '.join(
-            f'{name} [{lo:g}, {hi:g}]' for name, (lo, hi) in self.limits.inputs.items())
-
-    def _declare_settings(self) -> dict:
-        return declare_settings(self, PLANT)
-
     def _markers(self, wanted: bool):
-        if not wanted:
-            return None
         try:
             from .markers import MarkerPublisher
-            return MarkerPublisher(self, self.model, self.problem.params)
+            return MarkerPublisher(self, self.model, self.problem.params) if wanted else None
         except Exception as exc:        # drawing is optional: never stop the plant
             self.get_logger().warning(f'no visualization: {exc}')
-            return None
 
     def _declare_gains(self, nominal, q0, u0):
         base = default_gains(nominal, config_dir(), q0, u0).as_mapping(self.model)
@@ -285,7 +262,7 @@ class PlantNode(Node):
         if self.inputs.plan_lead is not None:
             values['plan_lead_ms_min'] = 1e3 * self.inputs.plan_lead
         if not self.sim_time:
-            values['wall_lag_ms_max'] = self.lag_ns_max / 1e6
+            values['wall_lag_ms_max'] = self.pacing.lag_ns_max / 1e6
         for name, lat in self.lat.items():
             values.update(lat.summary(name))
         if self.sim_time:
@@ -296,13 +273,11 @@ class PlantNode(Node):
             ('warn', 'no control from the feedforward yet')
         for name, count in zip(self.model.u_names, self.sim.saturated):
             values[f'saturated_steps_{name}'] = int(count)
-        cut = [name for name, now, then in zip(self.model.u_names, self.sim.saturated,
-                                               self.saturated_seen) if now > then]
+        cut = newly_saturated(self.model.u_names, self.sim.saturated, self.saturated_seen,
+                              self.limits)
         self.saturated_seen = self.sim.saturated.copy()
         if cut:
-            level, message = 'warn', (f'inputs saturated since the last status: '
-                                      f'{", ".join(cut)} (at the limits of '
-                                      f'{self.limits.where})')
+            level, message = 'warn', cut
         self.pub_status.publish(self.t_ns, level, message, values)
 
     def on_ff_status(self, msg) -> None:
@@ -361,29 +336,21 @@ class PlantNode(Node):
             self.advance()
 
     def on_wall_timer(self) -> None:
-        """Advance to the wall clock, at most CATCH_UP_S of plant time per call. Still
-        behind, it triggers ``catch_up``, whose call (this one again) the executor makes
-        right after taking the messages that came meanwhile, not a period later."""
+        """Advance to the wall clock, in pieces: still behind, trigger ``catch_up``, whose
+        call (this one again) the executor makes right after taking the messages that came
+        meanwhile, not a period later."""
         now = self.get_clock().now().nanoseconds
-        lag = now - self.t_ns - self.period_ns
-        self.lag_ns_max = max(self.lag_ns_max, lag)
-        if lag >= HELD_UP_S * 1e9 and self.held_up is None:
-            self.held_up = [time.monotonic(), lag]
-        elif self.held_up is not None:
-            self.held_up[1] = max(self.held_up[1], lag)
-        until = min(now, self.t_ns + self.catch_up_ns)
+        until = self.pacing.until(now, self.t_ns)
         stop = getattr(self, 'stop', None)      # (node_main's StopFlag: SIGINT, SIGTERM)
         while not self.done and self.t_ns + self.period_ns <= until and \
                 not (stop is not None and stop.requested):
             self.advance()
-        if not self.done and self.t_ns + self.period_ns <= now and \
-                not (stop is not None and stop.requested):
+        if self.done or (stop is not None and stop.requested):
+            return
+        if self.pacing.behind(now, self.t_ns):
             self.catch_up.trigger()
-        elif self.held_up is not None:
-            since, lag = self.held_up
-            self.held_up = None
-            self.get_logger().info(f'caught up with the wall clock: held up {lag / 1e9:.2f} s, '
-                                   f'caught up in {time.monotonic() - since:.2f} s')
+        elif (note := self.pacing.caught_up()) is not None:
+            self.get_logger().info(note)
 
     # --- simulation -----------------------------------------------------------------
     def advance(self) -> None:
