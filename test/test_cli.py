@@ -140,6 +140,8 @@ def test_a_bad_trajectory_gets_one_line_naming_the_place_and_writes_nothing(tmp_
      "parameter 'm2' (mass 2 (output), kg) must be > 0, got -1"),
     (['analyze', 'elastic_arm', '--params', 'P_ZERO_LINK'],
      "parameter 'l' (link lengths, m) must be > 0, got 0"),
+    (['goal', 'two_mass', '--to', '1', '--after', '-1'], '--after must be >= 0 s, got -1.0'),
+    (['goal', 'two_mass', '--to', '1', '--after', 'nan'], '--after must be >= 0 s, got nan'),
 ])
 def test_bad_arguments_get_one_clear_line(tmp_path, args, match):
     files = {

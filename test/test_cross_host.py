@@ -42,7 +42,7 @@ pytestmark = pytest.mark.ros
 DELAY_S, JITTER_S, LOSS = 0.020, 0.005, 0.02    # the slow link, each way
 PROBE_WAIT = 20.0       # s wall: for a plant on the feedforward's host to get control
 APART_WAIT = 3.0        # s more for the other host's plant to (not) get it
-GOAL_LEAD = 6.0         # s wall from the loop's first control to the goal's start (--at)
+GOAL_AFTER = 3.0        # s from sending the goal to its start (goal --after)
 SETTLE = 2.0            # s after the goal's end
 FIRST = 'first control from the feedforward'        # the plant's log line
 
@@ -179,16 +179,19 @@ def test_static_peers_on_one_host_alone_join_them(link, tmp_path):
 class WallRun:
     bag: Path
     origin: float           # s, the feedforward's planner time 0 (ROS time)
-    t_goal: float           # s, the goal's stamp
+    t_goal: float           # s, the goal's stamp (as recorded)
     t_splice: float         # s, where the feedforward spliced it in
     cpu: dict
 
 
 def run_wall_clock(hosts: Hosts, sc, folder: Path) -> WallRun:
     """Feedforward on A, recorder + plant + goal on B, all on the wall clock, discovery by
-    static peers (LOCALHOST + the other host); the goal stamped GOAL_LEAD after the plant's
-    first control (a positive signal, not a guess at how long start-up takes on a busy
-    machine), so that it is planned before it is due; ends 2 s after the goal's end."""
+    static peers (LOCALHOST + the other host); the goal sent after the plant's first
+    control (a positive signal) and stamped GOAL_AFTER after it is sent (``goal --after``:
+    the time the sender takes to start and find the feedforward on a busy machine does not
+    count; stamped 6 s after the first control instead, it was once 0.25 s late beside
+    another copy of the suite), so that it is planned before it is due; ends 2 s after the
+    goal's end."""
     bag = folder / 'run.mcap'
     on_a = hosts.exec_(hosts.a, ROS_STATIC_PEERS=hosts.addr_b)
     on_b = hosts.exec_(hosts.b, ROS_STATIC_PEERS=hosts.addr_a)
@@ -202,9 +205,8 @@ def run_wall_clock(hosts: Hosts, sc, folder: Path) -> WallRun:
                                                  'initial_offset': list(sc.initial_offset)})])
         for name, text in (('feedforward', 'holding'), ('plant', FIRST)):
             assert loop.wait_for_log(name, text, 90.0), loop.tail(name)
-        t_goal = time.time() + GOAL_LEAD
         loop.start('goal', ['goal', sc.system, '--to', *[repr(float(x)) for x in sc.to],
-                            '--duration', repr(sc.duration), '--at', repr(t_goal),
+                            '--duration', repr(sc.duration), '--after', repr(GOAL_AFTER),
                             '--wait', '--timeout', '30'])
         assert loop.wait_for_log('goal', 'accepted:', 45.0), loop.tail('goal')
         m = re.search(r'from t=(\S+) s, .* ends (\S+) s', loop.tail('feedforward', 200))
@@ -217,7 +219,9 @@ def run_wall_clock(hosts: Hosts, sc, folder: Path) -> WallRun:
             loop.stop(name)
         loop.stop('recorder', grace=10.0)
         cpu = {k: round(v, 1) for k, v in loop.cpu.items()}
-    return WallRun(bag, origin, t_goal, t_splice, cpu)
+    goal = read_loop_bag(bag, topics=['desired_outputs']).records['desired_outputs'][0]
+    return WallRun(bag, origin, goal.msg.header.stamp.sec + goal.msg.header.stamp.nanosec
+                   * 1e-9, t_splice, cpu)
 
 
 def test_a_slow_lossy_link_costs_the_wall_clock_loop_no_tracking(routed, tmp_path):

@@ -56,14 +56,17 @@ def test_outputs_a_second_late_are_compared_with_the_plan_for_their_time(loop):
     for f in measured:
         assert f['actual'] == [0.0]
         assert abs(f['error'][0] - (f['actual'][0] - f['desired'][0])) < 1e-12
-    # the stamps are the outputs' (1 s behind the plan's present): the plan there was the
-    # one before the goal, s = 0, for the first second after it was taken
+    # the stamps are the outputs' (at least 1 s behind the plan's present): the plan there
+    # was the one before the goal, s = 0, for the first second after the goal's start. Its
+    # first point is 3 s after the start (time_from_start -3 at the start), so an output
+    # fed back before time_from_start -2 is from before the start, however late the first
+    # feedback came (on a busy machine it came 0.2 s after the start; counting the second
+    # from then, outputs from after the start were counted in, and the test failed)
     present = [f['time_from_start'] for f in measured]
-    first = fb[0]['time_from_start']
-    early = [f for f, tp in zip(measured, present) if tp < first + 0.9]
+    early = [f for f, tp in zip(measured, present) if tp < -3.0 + 1.0 - 0.02]
     assert early and all(f['desired'] == [0.0] for f in early), \
         [(f['time_from_start'], f['desired']) for f in early]
-    late = [f for f, tp in zip(measured, present) if tp > first + 1.5]
+    late = [f for f, tp in zip(measured, present) if tp > -1.0]
     assert late and any(f['desired'][0] > 0.0 for f in late), late[-3:]
     # and the stamps advance with the present, 1 s behind it
     span = stamp(measured[-1]) - stamp(measured[0])

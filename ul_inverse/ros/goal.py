@@ -2,14 +2,16 @@
 
     ul-inverse goal SYSTEM --to Y1 Y2 ... [--duration T]      rest-to-rest to a target
     ul-inverse goal SYSTEM --file TRAJ.csv [--offset T]       a trajectory file (CSV/YAML)
-    options: [--at T] [--wait] [--timeout S] [--ros-args ...]
+    options: [--at T | --after S] [--wait] [--timeout S] [--ros-args ...]
 
 ``--to``: one point, the target at rest at ``--duration`` seconds from the start; the
 feedforward joins to it from wherever its plan is (a smooth rest-to-rest move when it
 rests). ``--file``: the file's rows (t, outputs, optionally _dot and _ddot columns), times
 counted from the first row, plus ``--offset``. ``--at T``: header.stamp = T (ROS time in
 seconds, simulated time under sim time): the goal starts then, which makes runs repeatable;
-without it the stamp is 0, "start now".
+``--after S``: the goal starts S seconds after it is sent (stamped once a feedforward has
+subscribed), so that it is planned before it is due however long discovery took; without
+either the stamp is 0, "start now".
 
 The message is published reliable and transient-local (a late recorder still gets it) once
 a feedforward has subscribed (within --timeout). Discovery is not symmetric: the
@@ -50,8 +52,13 @@ def parse(argv: Sequence[str]) -> argparse.Namespace:
                         help='seconds to the target (--to; default 5)')
     parser.add_argument('--offset', type=float, default=0.0,
                         help='added to the file\'s times (--file; default 0)')
-    parser.add_argument('--at', type=float, default=None,
-                        help='start time (header.stamp, ROS time in s); default: now')
+    when = parser.add_mutually_exclusive_group()
+    when.add_argument('--at', type=float, default=None,
+                      help='start time (header.stamp, ROS time in s); default: now')
+    when.add_argument('--after', type=float, default=None, metavar='S',
+                      help='start S seconds after it is sent (header.stamp = the time '
+                           'it is sent + S), so that the feedforward plans it before it '
+                           'is due, however long finding the feedforward took')
     parser.add_argument('--wait', action='store_true',
                         help='wait for the feedforward to accept or refuse it')
     parser.add_argument('--timeout', type=float, default=10.0,
@@ -89,6 +96,8 @@ def build_goal(args: argparse.Namespace):
         data = read_trajectory(args.file, names)
         t = data.t - data.t[0] + args.offset
         y, yd, ydd = data.y, data.yd, data.ydd
+    if args.after is not None and not 0.0 <= args.after < 1e9:
+        raise ValueError(f'--after must be >= 0 s, got {args.after}')
     if not args.no_check:
         # a vehicle's goal may end in motion (the feedforward continues it; whether it may
         # end at rest is for the feedforward to say: the aircraft cannot rest)
@@ -135,6 +144,11 @@ def _send(args, names, t, y, yd, ydd, stop) -> int:
             print(f'{PROG}: no feedforward subscribed to {sender.pub.topic_name} within '
                   f'{args.timeout:g} s (is it running, in this ROS_DOMAIN_ID?)', file=sys.stderr)
             return 1
+        if args.after is not None:      # stamped now: it is sent after MATCH_SETTLE
+            ns = node.get_clock().now().nanoseconds + int(round((MATCH_SETTLE + args.after)
+                                                                * 1e9))
+            msg.header.stamp = msgs.time_msg(ns)
+            sender.digest = msgs.goal_digest(msg)
         sender.deliver(msg, deadline, f'({len(t)} points, {t[-1]:g} s)')
         wait = max(deadline - time.monotonic(), 1.0) if args.wait else args.linger
         answer = sender.answer_within(msg, wait)
