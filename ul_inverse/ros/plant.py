@@ -342,10 +342,13 @@ class PlantNode(Node):
         now = self.get_clock().now().nanoseconds
         until = self.pacing.until(now, self.t_ns)
         stop = getattr(self, 'stop', None)      # (node_main's StopFlag: SIGINT, SIGTERM)
-        while not self.done and self.t_ns + self.period_ns <= until and \
-                not (stop is not None and stop.requested):
+
+        def halted() -> bool:
+            return self.done or (stop is not None and stop.requested)
+
+        while not halted() and self.pacing.behind(until, self.t_ns):
             self.advance()
-        if self.done or (stop is not None and stop.requested):
+        if halted():
             return
         if self.pacing.behind(now, self.t_ns):
             self.catch_up.trigger()
