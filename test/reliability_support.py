@@ -250,6 +250,40 @@ def goal_at_clock(spec: dict[str, Any]) -> None:
     rclpy.shutdown()
 
 
+def settled(spec: dict[str, Any]) -> None:
+    """Wait until the feedforward's status (``feedforward/status``, latched) says no goal
+    is waiting and its goal counts have not changed for spec['quiet'] s of its statuses
+    (their stamps); then print 'settled' with the counts and exit 0; spec['timeout'] s
+    without that: exit 3."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from ul_inverse.ros.messages import status_values
+    rclpy, node = _init('settled')
+    keys = ('goals_received', 'goals_accepted', 'goals_refused', 'goals_superseded',
+            'goals_waiting')
+    since: list = [None, None]              # [counts, stamp (s) they were first seen]
+    done: list = []
+
+    def on_status(msg) -> None:
+        values = status_values(msg)
+        counts = tuple(values.get(k) for k in keys)
+        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        if counts != since[0]:
+            since[:] = [counts, stamp]
+        elif counts[-1] == '0' and stamp - since[1] >= spec['quiet']:
+            done.append(dict(zip(keys, counts)))
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    node.create_subscription(DiagnosticArray, 'feedforward/status', on_status, latched)
+    end = time.monotonic() + spec['timeout']
+    while not done and time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    print('settled ' + json.dumps(done[0]) if done else 'not settled', flush=True)
+    node.destroy_node()
+    rclpy.shutdown()
+    sys.exit(0 if done else 3)
+
+
 def sent(log: Path) -> list[tuple[int, int]]:
     """(number, time_ns) of what a ``publish`` helper sent."""
     return [(int(i), int(t)) for i, t in (line.split() for line in log.read_text().splitlines()
@@ -275,5 +309,5 @@ def start_helper(loop, name: str, kind: str, spec: dict[str, Any]):
 
 
 if __name__ == '__main__':
-    {'flood': flood, 'probe': probe, 'publish': publish,
+    {'flood': flood, 'probe': probe, 'publish': publish, 'settled': settled,
      'goal_at_clock': goal_at_clock}[sys.argv[1]](json.loads(sys.argv[2]))

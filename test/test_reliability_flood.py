@@ -36,6 +36,7 @@ KINDS = ['valid', 'wrong_names', 'nan', 'valid', 'ragged', 'empty', 'valid', 'un
          'inf', 'valid']
 RATE, FLOOD_S = 1000.0, 10.0
 START = 60.0                    # s, generous for start-up on a loaded machine
+SETTLED_S = 1.0                 # s of feedforward statuses with the goal counts unchanged
 
 
 def goal_args(to, duration) -> list[str]:
@@ -81,7 +82,11 @@ def run(tmp_path_factory):
             loop.stop('flood')
         t['flood_end'] = json.loads((tmp / 'flood.json').read_text())['wall'][1]
         assert loop.wait_for_log('plant2', 'start at outputs', START), loop.tail('plant2')
-        time.sleep(max(0.0, t['flood_end'] + 2.5 - time.time()))   # (statuses to look at)
+        # the feedforward takes what is still on its way, then its status says so: no goal
+        # waiting, the counts unchanged for a second (a positive signal, not a time)
+        settle = start_helper(loop, 'settled', 'settled', {'quiet': SETTLED_S, 'timeout': START})
+        assert settle.wait(START + 30) == 0, settle.tail()
+        t['settled'] = time.time()
         t['hoist'] = time.time()
         loop.start('hoist', goal_args(HOIST, 3.0))
         assert loop.wait('hoist', START) == 0, loop.tail('hoist')
@@ -97,7 +102,7 @@ def run(tmp_path_factory):
         logs = {name: loop.tail(name, 60) for name in loop.procs}
     model = get_model(SYSTEM)
     bag = read_loop_bag(tmp / 'run.mcap', ('control', 'predicted_state', 'outputs', 'plan',
-                                           'feedforward/status'))
+                                           'feedforward/status', 'plant/status'))
     return {'t': t, 'bag': bag, 'arrays': bag.arrays(model),
             'status': bag.statuses('feedforward/status'), 'logs': logs, 'drop_rc': drop_rc,
             'flood': json.loads((tmp / 'flood.json').read_text()), 'problem': Problem(model)}
@@ -107,14 +112,30 @@ def statuses_between(run, a: float, b: float) -> list[dict]:
     return [s.values for s in run['status'] if a <= s.received < b]
 
 
+def plant2_report(run) -> str:
+    """What the restarted plant said of itself (its last status, its log): the message of
+    an assertion about its tracking."""
+    keys = ('t', 'controls', 'fallback_steps', 'plan_lead_ms_min', 'wall_lag_ms_max',
+            'control_stamp_age_ms_max')
+    mine = [s for s in run['bag'].statuses('plant/status') if s.received >= run['t']['restart']]
+    last = {k: mine[-1].values.get(k) for k in keys} if mine else 'no plant/status'
+    return f'plant2 status {last}; its log:\n{run["logs"].get("plant2", "")}'
+
+
 # Fast DDS 2.14 (the Jazzy middleware) locks a shared-memory port's queue with an
-# interprocess mutex whose lock times out after 1000 ms, compiled in
+# interprocess mutex (not a robust one) whose lock gives up after 1000 ms, compiled in
 # (thirdparty/boost/include/boostconfig.hpp: BOOST_INTERPROCESS_TIMEOUT_WHEN_LOCKING_DURATION_MS).
-# A plant SIGKILLed while it holds its port's mutex (taking a message) leaves it locked: the
-# feedforward's next send to it waits that second, and with it the whole process, since
-# rclpy's publish holds the GIL. Seen in 2 of 12 runs beside another copy of the suite: no
-# control for 1.036 s (twice), from within 25 ms of the kill; never idle.
+# A plant SIGKILLed while it holds its port's mutex (taking a message) leaves it locked for
+# good: every send of the feedforward to that port waits the second out, and the whole
+# process with it (rclpy publishes synchronously and holds the GIL), until the port
+# watchdog, which looks every 1 s at ports not checked for 1 s and itself waits a second on
+# the mutex, marks it bad (up to 3 s after the kill); the next send then waits once more,
+# and the port's regeneration, locking the same mutex, once again (SharedMemGlobal.hpp
+# Port::try_push, SharedMemManager.hpp, SharedMemWatchdog.hpp of Fast DDS 2.14): at most 5
+# of those seconds from the kill. Seen beside another copy of the suite: no control for
+# 1.036 s (twice in 12 runs), 2.78 s (once in 10), from within 25 ms of the kill; never idle.
 SHM_LOCK_TIMEOUT = 1.0          # s
+SHM_STALL_MAX = 5 * SHM_LOCK_TIMEOUT
 KILL_WINDOW = 0.2               # s either side of the kill: where that wait begins
 
 
@@ -129,8 +150,8 @@ def test_control_keeps_coming_through_the_flood(run):
     the suite beside it, a 2 s gap in the receive times had failed this test.
 
     The one gap that begins at the plant's SIGKILL may be longer by the middleware's lock
-    timeout (SHM_LOCK_TIMEOUT above): by at most max(0.15 s, 5x the baseline's) beyond it
-    (measured 36 ms beyond it, twice)."""
+    timeouts (SHM_STALL_MAX above): by at most max(0.15 s, 5x the baseline's) beyond them
+    (measured 1.036 s twice, 2.78 s once)."""
     t = run['t']
     times = np.sort(run['arrays']['control'].t)
 
@@ -150,7 +171,7 @@ def test_control_keeps_coming_through_the_flood(run):
           f'{1e3 * gap_kill:.0f} ms at the kill ({1e3 * gap0:.0f} ms before)')
     assert rate >= 0.25 * rate0, (rate, rate0)
     assert gap <= bound, (gap, gap0)
-    assert gap_kill <= SHM_LOCK_TIMEOUT + max(0.15, 5 * gap0), (gap_kill, gap0)
+    assert gap_kill <= SHM_STALL_MAX + max(0.15, 5 * gap0), (gap_kill, gap0)
 
 
 def test_the_status_accounts_for_every_goal_it_received(run):
@@ -181,15 +202,25 @@ def test_the_status_accounts_for_every_goal_it_received(run):
     assert n['goals_accepted'] >= 3          # the first, flood goals, the hoist
 
 
-def test_no_goal_of_the_flood_is_left_over_a_second_after_it(run):
+def test_no_goal_of_the_flood_is_left_over_once_it_has_settled(run):
+    """The fixture waited for a live reader of the feedforward's status to see no goal
+    waiting and the counts unchanged for SETTLED_S s; the bag's statuses (the recorder's
+    copy) say the same up to the hoist. How long after the flood it took depends on the
+    load (idle about 0.1 s; 1.3 s with another copy of the suite beside it): printed, not
+    bounded by the clock."""
     t = run['t']
-    settled = statuses_between(run, t['flood_end'] + 1.0, t['hoist'])
-    assert settled, 'no status between the flood and the next goal'
-    counts = {(s['goals_received'], s['goals_accepted'], s['goals_waiting']) for s in settled}
-    assert len(counts) == 1 and settled[-1]['goals_waiting'] == '0', counts
-    taken = [s.received for s in run['status'] if s.received < t['hoist']
-             and s.values['goals_received'] == settled[-1]['goals_received']]
-    print(f'the last goal of the flood was taken {taken[0] - t["flood_end"]:+.2f} s after it')
+    keys = ('goals_received', 'goals_accepted', 'goals_refused', 'goals_superseded',
+            'goals_waiting')
+    after = [s for s in run['status'] if t['flood_end'] <= s.received < t['hoist']]
+    assert after, 'no status between the flood and the next goal'
+    counts = [tuple(s.values[k] for k in keys) for s in after]
+    changed = max([0] + [k for k in range(1, len(counts)) if counts[k] != counts[k - 1]])
+    final = after[changed:]
+    assert counts[-1][-1] == '0', counts[-1]
+    assert final[-1].stamp - final[0].stamp >= SETTLED_S - 0.01, [
+        (s.stamp, c) for s, c in zip(after, counts)][-8:]
+    print(f'the last goal of the flood was taken {final[0].received - t["flood_end"]:+.2f} s '
+          f'after it; settled at {dict(zip(keys, counts[-1]))}')
 
 
 def test_nothing_non_finite_is_published(run):
@@ -220,11 +251,22 @@ def test_a_restarted_plant_picks_up_the_plan_and_tracks_it(run):
     # against the same run's first goal (a 3 s move, the same machine under the same load,
     # on the wall clock): within 1 cm RMS and 5 cm at most, or 3x the first goal's (5.9 cm
     # through the flood was seen on a machine running two copies of the suite at once)
+    print(plant2_report(run).splitlines()[0])
+    # it began its clock at its first tick, not when it was made (plant.py: _make_sim): a
+    # plant that began behind its clock ran its first steps on times no plan covered (14,
+    # 37 steps idle, 120 under load, before that). Held up since by more than the plans
+    # reach ahead of it (1.7 s), it may run out of them; less, never.
+    # (both plants: each status counts from its plant's start)
+    both = [s.values for s in run['bag'].statuses('plant/status')]
+    assert any(s.received >= t['restart'] for s in run['bag'].statuses('plant/status'))
+    for values in both:
+        if float(values['wall_lag_ms_max']) < 1000.0:
+            assert values['fallback_steps'] == '0', (values, plant2_report(run))
     baseline = (recv >= t['first']) & (recv < t['flood'])
     rms0, max0 = np.sqrt(np.mean(err[baseline] ** 2)), err[baseline].max()
-    assert window.sum() > 100
-    assert np.sqrt(np.mean(err[window] ** 2)) < max(0.01, 3.0 * rms0)
-    assert err[picked_up].max() < max(0.05, 3.0 * max0)
+    assert window.sum() > 100, plant2_report(run)
+    assert np.sqrt(np.mean(err[window] ** 2)) < max(0.01, 3.0 * rms0), plant2_report(run)
+    assert err[picked_up].max() < max(0.05, 3.0 * max0), plant2_report(run)
     # through the flood until the kill (the flood's goals are small moves)
     before = (recv > t['flood']) & (recv < t['kill'])
     print(f'through the flood until the kill: max {1e3 * err[before].max():.1f} mm (first '
@@ -245,7 +287,7 @@ def test_a_drop_faster_than_gravity_is_refused_and_the_hoist_carried_out(run):
                      r"\(the motion's z'' \+ g = -", run['logs']['drop']), run['logs']['drop']
     last = run['arrays']['predicted_state'].values['position'][-1]
     planned = run['problem'].Phi(last)
-    assert np.allclose(planned, HOIST, atol=1e-3), planned
+    assert np.allclose(planned, HOIST, atol=1e-3), (planned, run['logs']['feedforward'])
     y = run['arrays']['outputs'].values['position'][-1]
     tr = tracking(run['problem'], run['arrays'], reference='interpolated')
     recv, err = tr['received'], tr['err']
@@ -253,10 +295,10 @@ def test_a_drop_faster_than_gravity_is_refused_and_the_hoist_carried_out(run):
     print(f'drop refused; tracking from then on: max {1e3 * err[late].max():.1f} mm, the '
           f'payload ends at {np.round(y, 4).tolist()}')
     worst = np.flatnonzero(late)[np.argsort(err[late])[-3:]]
-    assert err[late].max() < 0.05, [  # (once 1000 mm exactly, not reproduced: show where)
+    assert err[late].max() < 0.05, ([  # (once 1000 mm exactly, not reproduced: show where)
         (f'stamp {tr["t"][k]:.3f} received {recv[k]:.3f}', tr['y'][k].round(4).tolist(),
-         tr['y_d'][k].round(4).tolist()) for k in worst]
-    assert np.allclose(y, HOIST, atol=0.02)
+         tr['y_d'][k].round(4).tolist()) for k in worst], plant2_report(run))
+    assert np.allclose(y, HOIST, atol=0.02), plant2_report(run)
 
 
 def test_the_recorder_took_the_flood_too(run):

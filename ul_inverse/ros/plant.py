@@ -18,9 +18,10 @@ tick), advances one ``step_period`` and publishes the next tick: a lockstep that
 deterministic and as fast as the two processes allow (``real_time_factor`` > 0 paces it).
 Without an answer within ``lockstep_timeout`` s (wall) it advances anyway and warns.
 
-Wall clock: a timer every ``step_period`` advances the plant to its clock; held up (a busy
-core), it catches up in pieces, taking the plans that came in between, and calls again at
-once until it has caught up (:mod:`ul_inverse.loop.pacing`).
+Wall clock: the plant's time begins at its first tick (not when the node is made, which
+would leave it behind its clock by its set-up); a timer every ``step_period`` advances it
+to its clock; held up (a busy core), it catches up in pieces, taking the plans that came in
+between, and calls again at once until it has caught up (:mod:`ul_inverse.loop.pacing`).
 
     ul-inverse plant [SYSTEM] [--ros-args -p sim_time:=true -p m:=110.0 ...]
 """
@@ -117,8 +118,12 @@ class PlantNode(Node):
         self.saturated_seen = self.sim.saturated.copy()     # at the last status
         self.inputs = PlantInputs(q0, v0, u0)    # what it applies besides its feedback
         now = 0 if self.sim_time else self.get_clock().now().nanoseconds
-        self.t0_ns = now - now % self.period_ns
-        self.t_ns = self.t0_ns
+        # plans' times are seconds from epoch_ns; the plant's run from t0_ns, which on the
+        # wall clock is its first tick: set up (discovery, the latched plans) it would
+        # otherwise begin behind its clock, on times no plan covers (0.26-0.34 s idle,
+        # 1.9-2.5 s under load, measured)
+        self.epoch_ns = self.t0_ns = self.t_ns = now - now % self.period_ns
+        self.begun = self.sim_time
         self.pacing = Pacing(self.period_ns)    # on the wall clock (loop/pacing.py)
         self.answered_ns = -1       # stamp of the latest control received
         self.any_answer = False
@@ -203,7 +208,7 @@ class PlantNode(Node):
 
     # --- inputs from the feedforward ----------------------------------------------
     def _sec(self, ns) -> float:
-        return (np.asarray(ns, dtype=np.int64) - self.t0_ns) / 1e9
+        return (np.asarray(ns, dtype=np.int64) - self.epoch_ns) / 1e9
 
     def on_control(self, msg, info) -> None:
         self.lat['control'].add_info(info)
@@ -340,6 +345,9 @@ class PlantNode(Node):
         call (this one again) the executor makes right after taking the messages that came
         meanwhile, not a period later."""
         now = self.get_clock().now().nanoseconds
+        if not self.begun:              # (see _make_sim)
+            self.begun = True
+            self.t0_ns = self.t_ns = now - (now - self.epoch_ns) % self.period_ns
         until = self.pacing.until(now, self.t_ns)
         stop = getattr(self, 'stop', None)      # (node_main's StopFlag: SIGINT, SIGTERM)
 
@@ -357,7 +365,7 @@ class PlantNode(Node):
 
     # --- simulation -----------------------------------------------------------------
     def advance(self) -> None:
-        t = (self.t_ns - self.t0_ns) / 1e9
+        t = (self.t_ns - self.epoch_ns) / 1e9
         U_ff, Qd, Vd = self.inputs.at(t + self.h * np.arange(self.substeps))
         try:
             _, U = self.sim.advance(U_ff, Qd, Vd)
