@@ -254,14 +254,16 @@ def test_a_restarted_plant_picks_up_the_plan_and_tracks_it(run):
     print(plant2_report(run).splitlines()[0])
     # it began its clock at its first tick, not when it was made (plant.py: _make_sim): a
     # plant that began behind its clock ran its first steps on times no plan covered (14,
-    # 37 steps idle, 120 under load, before that). Held up since by more than the plans
-    # reach ahead of it (1.7 s), it may run out of them; less, never.
+    # 37 steps idle, 120 under load, before that). Now at most the one step it may begin
+    # before the start of the first plan it gets (the plan made for the feedforward's now,
+    # a few ms after the plant's step began: 1, once in 10 runs under load). Held up since
+    # by more than the plans reach ahead of it (1.7 s), it may run out of them; less, never.
     # (both plants: each status counts from its plant's start)
     both = [s.values for s in run['bag'].statuses('plant/status')]
     assert any(s.received >= t['restart'] for s in run['bag'].statuses('plant/status'))
     for values in both:
         if float(values['wall_lag_ms_max']) < 1000.0:
-            assert values['fallback_steps'] == '0', (values, plant2_report(run))
+            assert int(values['fallback_steps']) <= 1, (values, plant2_report(run))
     baseline = (recv >= t['first']) & (recv < t['flood'])
     rms0, max0 = np.sqrt(np.mean(err[baseline] ** 2)), err[baseline].max()
     assert window.sum() > 100, plant2_report(run)
