@@ -258,12 +258,19 @@ def test_a_restarted_plant_picks_up_the_plan_and_tracks_it(run):
     # before the start of the first plan it gets (the plan made for the feedforward's now,
     # a few ms after the plant's step began: 1, once in 10 runs under load). Held up since
     # by more than the plans reach ahead of it (1.7 s), it may run out of them; less, never.
+    # Nor when the feedforward was held up that long: the middleware's stall at the kill
+    # (SHM_STALL_MAX) left the restarted plant with a latched plan ending 0.15 s before its
+    # time (2.1 s without control, 30 steps without a plan: a fresh clone beside two other
+    # copies of the suite).
     # (both plants: each status counts from its plant's start)
     both = [s.values for s in run['bag'].statuses('plant/status')]
     assert any(s.received >= t['restart'] for s in run['bag'].statuses('plant/status'))
+    ff_held_up = float(np.max(np.diff(np.sort(run['arrays']['control'].t))))
     for values in both:
-        if float(values['wall_lag_ms_max']) < 1000.0:
+        if float(values['wall_lag_ms_max']) < 1000.0 and ff_held_up < 1.5:
             assert int(values['fallback_steps']) <= 1, (values, plant2_report(run))
+    print(f'steps without a plan {[v["fallback_steps"] for v in both[-1:]]}; the longest '
+          f'the feedforward went without control {ff_held_up:.2f} s')
     baseline = (recv >= t['first']) & (recv < t['flood'])
     rms0, max0 = np.sqrt(np.mean(err[baseline] ** 2)), err[baseline].max()
     assert window.sum() > 100, plant2_report(run)
