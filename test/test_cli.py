@@ -85,6 +85,21 @@ def test_solve_reads_parameters_from_a_flat_or_a_ros_file(tmp_path):
     assert outs[0] == outs[1]
 
 
+def test_a_parameter_at_the_largest_magnitude_taken_still_solves_exactly(tmp_path):
+    """k = 1e15 N/m (PARAM_MAX, core/model.py; beyond it a parameter is refused) against
+    the closed form: F = 1.6 N throughout (measured within 3.5e-11 N), no warnings."""
+    from ul_inverse.core.model import PARAM_MAX
+    params = write(tmp_path / 'stiff.yaml', f'k: {PARAM_MAX!r}\n')
+    out = tmp_path / 'out.csv'
+    proc = run('solve', 'two_mass', '--trajectory', good_csv(tmp_path), '--dt', '0.01',
+               '--params', params, '--out', str(out))
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr.count('\n') <= 1 and 'Warning' not in proc.stderr, proc.stderr
+    data = read_result(out)[1]
+    assert np.max(np.abs(data[:, 5] - 1.6)) <= 1e-10, np.max(np.abs(data[:, 5] - 1.6))
+    assert np.max(np.abs(data[:, 2] - (0.5 + 0.4 * data[:, 0] ** 2))) <= 1e-12
+
+
 BAD_TRAJECTORIES = {
     'missing_column': ('t,x\n0,0\n1,1\n', "missing column 's'"),
     'unknown_column': ('t,s,bogus\n0,0,0\n1,1,1\n', "unknown column 'bogus'"),
@@ -140,6 +155,10 @@ def test_a_bad_trajectory_gets_one_line_naming_the_place_and_writes_nothing(tmp_
      "parameter 'm2' (mass 2 (output), kg) must be > 0, got -1"),
     (['analyze', 'elastic_arm', '--params', 'P_ZERO_LINK'],
      "parameter 'l' (link lengths, m) must be > 0, got 0"),
+    (['solve', 'two_mass', '--trajectory', 'X', '--params', 'P_HUGE'],
+     "parameter 'k' is 1e+50, beyond +-1e+15"),
+    (['analyze', 'elastic_arm', '--params', 'P_HUGE_LINK'],
+     "parameter 'l' is -2e+16, beyond +-1e+15"),
     (['goal', 'two_mass', '--to', '1', '--after', '-1'], '--after must be >= 0 s, got -1.0'),
     (['goal', 'two_mass', '--to', '1', '--after', 'nan'], '--after must be >= 0 s, got nan'),
 ])
@@ -152,6 +171,8 @@ def test_bad_arguments_get_one_clear_line(tmp_path, args, match):
         'P_LINKS': write(tmp_path / 'links.yaml', 'links: 3\n'),
         'P_NEG': write(tmp_path / 'neg.yaml', 'm2: -1\n'),
         'P_ZERO_LINK': write(tmp_path / 'zero.yaml', 'l: [0.5, 0.0]\n'),
+        'P_HUGE': write(tmp_path / 'huge.yaml', 'k: 1.0e+50\n'),
+        'P_HUGE_LINK': write(tmp_path / 'huge_link.yaml', 'l: [0.5, -2.0e+16]\n'),
     }
     (tmp_path / 'binary.csv').write_bytes(b'\x00\x01\x02garbage\xff')
     files['BINARY'] = str(tmp_path / 'binary.csv')

@@ -200,11 +200,21 @@ def _positive(param: Parameter, value: float, where: str) -> float:
     return value
 
 
+# the largest |value| of a model parameter taken: the models' values are up to ~1e12 (a
+# large ship's yaw inertia, kg m^2); far beyond, the products in the equations lose the
+# answer to rounding (two_mass with k = 1e50 N/m: F = 1.1e9 N where it is 1.6 N, reported
+# as a success, after scipy's overflow warnings; k <= 1e20 exact)
+PARAM_MAX = 1e15
+
+
 def _finite(name: str, value: Any, where: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ModelError(f'{where}: parameter {name!r} must be a number, got {value!r}')
     if not math.isfinite(float(value)):
         raise ModelError(f'{where}: parameter {name!r} must be finite, got {value!r}')
+    if abs(float(value)) > PARAM_MAX:
+        raise ModelError(f'{where}: parameter {name!r} is {float(value):g}, beyond +-'
+                         f'{PARAM_MAX:g} (double precision cannot hold the equations there)')
     return float(value)
 
 
