@@ -28,7 +28,9 @@ pytestmark = pytest.mark.ros
 HOLD_UP = 1.5           # s the plant is stopped (its plans reach ~1.9 s ahead)
 AFTER = 2.0             # s run on after it has caught up
 TICK = 0.005            # s, the plant's default tick (outputs published every tick)
-LEAD_BOUND = 1000.0     # ms, least plan lead after the hold-up: measured 1499-1879 (idle)
+# ms, least plan lead after the hold-up: measured 1499-1879 idle, 847 and 1537 beside two
+# copies of the suite; caught up in one go (the old plant) 121-479 idle
+LEAD_BOUND = 600.0
 
 
 def caught_up(plant) -> int:

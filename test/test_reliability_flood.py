@@ -86,7 +86,6 @@ def run(tmp_path_factory):
         # waiting, the counts unchanged for a second (a positive signal, not a time)
         settle = start_helper(loop, 'settled', 'settled', {'quiet': SETTLED_S, 'timeout': START})
         assert settle.wait(START + 30) == 0, settle.tail()
-        t['settled'] = time.time()
         t['hoist'] = time.time()
         loop.start('hoist', goal_args(HOIST, 3.0))
         assert loop.wait('hoist', START) == 0, loop.tail('hoist')
@@ -206,8 +205,8 @@ def test_no_goal_of_the_flood_is_left_over_once_it_has_settled(run):
     """The fixture waited for a live reader of the feedforward's status to see no goal
     waiting and the counts unchanged for SETTLED_S s; the bag's statuses (the recorder's
     copy) say the same up to the hoist. How long after the flood it took depends on the
-    load (idle about 0.1 s; 1.3 s with another copy of the suite beside it): printed, not
-    bounded by the clock."""
+    load (idle 0.15 s; 0.08-0.24 s beside another copy of the suite, and once more than
+    the 1 s this test used to allow): printed, not bounded by the clock."""
     t = run['t']
     keys = ('goals_received', 'goals_accepted', 'goals_refused', 'goals_superseded',
             'goals_waiting')

@@ -63,8 +63,10 @@ def test_outputs_a_second_late_are_compared_with_the_plan_for_their_time(loop):
     # feedback came (on a busy machine it came 0.2 s after the start; counting the second
     # from then, outputs from after the start were counted in, and the test failed)
     present = [f['time_from_start'] for f in measured]
+    # (at rest at s = 0 to rounding: the planner's rest after an earlier goal of this
+    # module's loop came as -2e-170 m once, beside two copies of the suite)
     early = [f for f, tp in zip(measured, present) if tp < -3.0 + 1.0 - 0.02]
-    assert early and all(f['desired'] == [0.0] for f in early), \
+    assert early and all(abs(f['desired'][0]) <= 1e-12 for f in early), \
         [(f['time_from_start'], f['desired']) for f in early]
     late = [f for f, tp in zip(measured, present) if tp > -1.0]
     assert late and any(f['desired'][0] > 0.0 for f in late), late[-3:]
