@@ -30,8 +30,11 @@ def test_replayed_goals_reproduce_the_recorded_control(tmp_path):
                                                  'wait_for_goals': 2, 'duration': 7.0,
                                                  'limits_file': 'none',
                                                  **sc.plant_params})])
+        # (not desired_outputs: the replay plays once each of its topics has a reader, and
+        # the recorder as that reader let it play before the feedforward had matched, which
+        # then lost the first goal: beside two copies of the suite)
         loop.start('recorder', ['record', '-o', str(tmp_path / 'replayed.mcap'), 'control',
-                                'desired_outputs', 'feedforward/status'])
+                                'feedforward/status'])
         assert loop.wait_for_log('feedforward', 'holding', 60), loop.tail('feedforward')
         assert loop.wait_for_log('recorder', 'recording /control ', 30), loop.tail('recorder')
         loop.start('replay', ['replay', str(res.bag), '--topics', 'desired_outputs',
