@@ -250,6 +250,11 @@ def goal_at_clock(spec: dict[str, Any]) -> None:
     rclpy.shutdown()
 
 
+# the feedforward status's goal counts, goals_waiting last
+GOAL_COUNTS = ('goals_received', 'goals_accepted', 'goals_refused', 'goals_superseded',
+               'goals_waiting')
+
+
 def settled(spec: dict[str, Any]) -> None:
     """Wait until the feedforward's status (``feedforward/status``, latched) says no goal
     is waiting and its goal counts have not changed for spec['quiet'] s of its statuses
@@ -259,8 +264,7 @@ def settled(spec: dict[str, Any]) -> None:
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from ul_inverse.ros.messages import status_values
     rclpy, node = _init('settled')
-    keys = ('goals_received', 'goals_accepted', 'goals_refused', 'goals_superseded',
-            'goals_waiting')
+    keys = GOAL_COUNTS
     since: list = [None, None]              # [counts, stamp (s) they were first seen]
     done: list = []
 

@@ -19,7 +19,7 @@ import time
 import numpy as np
 import pytest
 
-from reliability_support import MALFORMED, start_helper
+from reliability_support import GOAL_COUNTS, MALFORMED, start_helper
 from ul_inverse.bag.loopbag import read_loop_bag
 from ul_inverse.core.models import get_model
 from ul_inverse.core.problem import Problem
@@ -103,12 +103,9 @@ def run(tmp_path_factory):
     bag = read_loop_bag(tmp / 'run.mcap', ('control', 'predicted_state', 'outputs', 'plan',
                                            'feedforward/status', 'plant/status'))
     return {'t': t, 'bag': bag, 'arrays': bag.arrays(model),
-            'status': bag.statuses('feedforward/status'), 'logs': logs, 'drop_rc': drop_rc,
+            'status': bag.statuses('feedforward/status'),
+            'plant_status': bag.statuses('plant/status'), 'logs': logs, 'drop_rc': drop_rc,
             'flood': json.loads((tmp / 'flood.json').read_text()), 'problem': Problem(model)}
-
-
-def statuses_between(run, a: float, b: float) -> list[dict]:
-    return [s.values for s in run['status'] if a <= s.received < b]
 
 
 def plant2_report(run) -> str:
@@ -116,7 +113,7 @@ def plant2_report(run) -> str:
     an assertion about its tracking."""
     keys = ('t', 'controls', 'fallback_steps', 'plan_lead_ms_min', 'wall_lag_ms_max',
             'control_stamp_age_ms_max')
-    mine = [s for s in run['bag'].statuses('plant/status') if s.received >= run['t']['restart']]
+    mine = [s for s in run['plant_status'] if s.received >= run['t']['restart']]
     last = {k: mine[-1].values.get(k) for k in keys} if mine else 'no plant/status'
     return f'plant2 status {last}; its log:\n{run["logs"].get("plant2", "")}'
 
@@ -208,8 +205,7 @@ def test_no_goal_of_the_flood_is_left_over_once_it_has_settled(run):
     load (idle 0.15 s; 0.08-0.24 s beside another copy of the suite, and once more than
     the 1 s this test used to allow): printed, not bounded by the clock."""
     t = run['t']
-    keys = ('goals_received', 'goals_accepted', 'goals_refused', 'goals_superseded',
-            'goals_waiting')
+    keys = GOAL_COUNTS
     after = [s for s in run['status'] if t['flood_end'] <= s.received < t['hoist']]
     assert after, 'no status between the flood and the next goal'
     counts = [tuple(s.values[k] for k in keys) for s in after]
@@ -262,8 +258,8 @@ def test_a_restarted_plant_picks_up_the_plan_and_tracks_it(run):
     # time (2.1 s without control, 30 steps without a plan: a fresh clone beside two other
     # copies of the suite).
     # (both plants: each status counts from its plant's start)
-    both = [s.values for s in run['bag'].statuses('plant/status')]
-    assert any(s.received >= t['restart'] for s in run['bag'].statuses('plant/status'))
+    both = [s.values for s in run['plant_status']]
+    assert any(s.received >= t['restart'] for s in run['plant_status'])
     ff_held_up = float(np.max(np.diff(np.sort(run['arrays']['control'].t))))
     for values in both:
         if float(values['wall_lag_ms_max']) < 1000.0 and ff_held_up < 1.5:
